@@ -1,0 +1,1 @@
+"""geoplan companion: the onboard MAVLink service that plans missions around the geofence."""

@@ -1,0 +1,1 @@
+"""MAVLink layer: asyncio link and one module per MAVLink micro-service."""

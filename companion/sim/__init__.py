@@ -1,0 +1,1 @@
+"""Simulated vehicle: a real MAVLink endpoint with ArduPilot's identity and habits."""
