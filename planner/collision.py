@@ -1,0 +1,220 @@
+"""The collision world: every obstacle of a scene in one fcl broadphase manager.
+
+Built once per scene. A path segment is checked as an ``fcl.Capsule`` of
+radius ``clearance`` (exactly the disc or ball swept along it); a turn arc as
+a chain of such capsules. fcl stays behind this module: callers see points,
+segments, obstacle indices and `Hit`s.
+
+>>> from planner.obstacles import Circle
+>>> world = CollisionWorld([Circle((5.0, 0.0), 1.0)], clearance=0.5, dim=2)
+>>> world.segment_free((0, 0), (10, 0)), world.segment_free((0, 2), (10, 2))
+(False, True)
+>>> float(round(world.first_hit((0, 0), (10, 0)).point[0], 6))
+3.5
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterable, Sequence
+
+import fcl
+import numpy as np
+
+from .obstacles import Obstacle
+
+Array = np.ndarray
+
+# fcl's capsules and spheres need a positive radius; with clearance 0 a path
+# may touch an obstacle, and this radius is far below every tolerance used.
+_MIN_RADIUS = 1e-7
+
+
+@dataclass(frozen=True)
+class Hit:
+    """Where a segment first enters an obstacle grown by the clearance."""
+
+    index: int  # into the world's obstacle tuple (the scene's order)
+    t: float  # entry parameter along a -> b, 0..1
+    point: Array
+
+
+def _frame_for(direction: Array) -> Array:
+    """A rotation whose third column is the unit vector `direction`."""
+    u = direction
+    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(helper, u)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(u, e1)
+    return np.column_stack([e1, e2, u])
+
+
+class CollisionWorld:
+    """Point, segment and path queries against convex obstacles grown by a clearance."""
+
+    def __init__(self, obstacles: Sequence[Obstacle], clearance: float, dim: int, bounds=None):
+        self.obstacles = tuple(obstacles)
+        self.clearance = float(clearance)
+        self.dim = dim
+        self.bounds = bounds
+        self.checks = 0  # fcl broadphase queries made, for PlanResult stats
+        self._geom_index: dict[int, int] = {}
+        self._objects = []
+        for i, obstacle in enumerate(self.obstacles):
+            geom, tf = obstacle.fcl_geometry()
+            self._geom_index[id(geom)] = i
+            self._objects.append(fcl.CollisionObject(geom, tf))
+        self._manager = fcl.DynamicAABBTreeCollisionManager()
+        if self._objects:
+            self._manager.registerObjects(self._objects)
+        self._manager.setup()
+
+    @classmethod
+    def from_scene(cls, scene) -> "CollisionWorld":
+        return cls(scene.obstacles, scene.vehicle.clearance, scene.dim, scene.bounds)
+
+    # ------------------------------------------------------------ helpers
+
+    def _lift(self, p) -> Array:
+        p = np.asarray(p, float)
+        return np.array([p[0], p[1], 0.0]) if self.dim == 2 else p[:3].copy()
+
+    def _query(self, geom: fcl.CollisionGeometry, tf: fcl.Transform, first_only: bool) -> set[int]:
+        self.checks += 1
+        if not self._objects:
+            return set()
+        request = fcl.CollisionRequest(num_max_contacts=1 if first_only else 100000, enable_contact=False)
+        data = fcl.CollisionData(request=request)
+        self._manager.collide(fcl.CollisionObject(geom, tf), data, fcl.defaultCollisionCallback)
+        found: set[int] = set()
+        for contact in data.result.contacts:
+            for g in (contact.o1, contact.o2):
+                index = self._geom_index.get(id(g))
+                if index is not None:
+                    found.add(index)
+        return found
+
+    def _segment_query(self, a, b, clearance: float | None, first_only: bool) -> set[int]:
+        radius = max(self.clearance if clearance is None else clearance, _MIN_RADIUS)
+        pa, pb = self._lift(a), self._lift(b)
+        d = pb - pa
+        length = float(np.linalg.norm(d))
+        if length < 1e-12:
+            return self._query(fcl.Sphere(radius), fcl.Transform(pa), first_only)
+        tf = fcl.Transform(_frame_for(d / length), (pa + pb) / 2)
+        return self._query(fcl.Capsule(radius, length), tf, first_only)
+
+    def in_bounds(self, p, tol: float = 1e-9) -> bool:
+        return True if self.bounds is None else self.bounds.contains(p, tol)
+
+    # ------------------------------------------------------------ queries
+
+    def point_free(self, p, clearance: float | None = None) -> bool:
+        """Inside the bounds and at least `clearance` from every obstacle."""
+        if not self.in_bounds(p):
+            return False
+        radius = max(self.clearance if clearance is None else clearance, _MIN_RADIUS)
+        return not self._query(fcl.Sphere(radius), fcl.Transform(self._lift(p)), True)
+
+    def segment_free(self, a, b, clearance: float | None = None) -> bool:
+        """The capsule swept from a to b touches no obstacle, and both ends lie in the bounds."""
+        if not (self.in_bounds(a) and self.in_bounds(b)):
+            return False
+        return not self._segment_query(a, b, clearance, True)
+
+    def segment_hits(self, a, b, clearance: float | None = None) -> list[int]:
+        """Indices of every obstacle the capsule from a to b touches."""
+        return sorted(self._segment_query(a, b, clearance, False))
+
+    def path_free(self, path: Iterable, clearance: float | None = None) -> bool:
+        pts = [np.asarray(p, float) for p in path]
+        if len(pts) == 1:
+            return self.point_free(pts[0], clearance)
+        return all(self.segment_free(a, b, clearance) for a, b in zip(pts, pts[1:]))
+
+    def first_hit(self, a, b, clearance: float | None = None) -> Hit | None:
+        """The obstacle the segment a -> b enters first (grown by clearance), and where.
+
+        Candidates come from the broadphase; they are refined in the order in
+        which the segment reaches their bounding boxes, stopping once no box
+        starts before the best entry found.
+        """
+        c = self.clearance if clearance is None else clearance
+        a = np.asarray(a, float)
+        b = np.asarray(b, float)
+        spans = []
+        for index in self._segment_query(a, b, clearance, False):
+            lo, hi = self.obstacles[index].aabb()
+            span = slab_span(a, b, lo[: len(a)] - c, hi[: len(a)] + c)
+            if span is not None:
+                spans.append((span[0], span[1], index))
+        best: Hit | None = None
+        for t0, t1, index in sorted(spans):
+            if best is not None and t0 > best.t:
+                break
+            t = entry_parameter(self.obstacles[index], a, b, c, t0, t1)
+            if t is not None and (best is None or t < best.t):
+                best = Hit(index, t, a + t * (b - a))
+        return best
+
+
+def slab_span(a: Array, b: Array, lo: Array, hi: Array) -> tuple[float, float] | None:
+    """The parameter interval [t0, t1] of a -> b inside the box lo..hi, or None."""
+    d = b - a
+    t0, t1 = 0.0, 1.0
+    for k in range(len(a)):
+        if abs(d[k]) < 1e-15:
+            if a[k] < lo[k] or a[k] > hi[k]:
+                return None
+            continue
+        u, v = (lo[k] - a[k]) / d[k], (hi[k] - a[k]) / d[k]
+        if u > v:
+            u, v = v, u
+        t0, t1 = max(t0, u), min(t1, v)
+        if t0 > t1:
+            return None
+    return t0, t1
+
+
+def entry_parameter(obstacle: Obstacle, a: Array, b: Array, clearance: float,
+                    t_lo: float = 0.0, t_hi: float = 1.0, samples: int = 17, rounds: int = 5) -> float | None:
+    """Smallest t in [0, 1] where a + t (b - a) comes within `clearance` of the obstacle.
+
+    The signed distance to a convex set is convex along a line, so the set of
+    t within clearance is one interval: sample t_lo..t_hi (the span of the
+    obstacle's grown bounding box), find the first sample inside
+    (or the minimum when the segment only grazes between samples), and refine
+    the bracket. None when the segment stays outside.
+    """
+    d = b - a
+
+    def depth(ts: Array) -> Array:
+        return obstacle.signed_distance(a[None, :] + ts[:, None] * d[None, :]) - clearance
+
+    ts = np.linspace(t_lo, t_hi, samples)
+    vals = depth(ts)
+    if vals[0] < 0:
+        return float(t_lo)
+    inside = np.flatnonzero(vals < 0)
+    if inside.size == 0:
+        # Grazing: find the minimum of the convex function by shrinking brackets.
+        lo, hi = t_lo, t_hi
+        for _ in range(rounds):
+            ts = np.linspace(lo, hi, samples)
+            vals = depth(ts)
+            k = int(np.argmin(vals))
+            if vals[k] < 0:
+                break
+            step = (hi - lo) / (samples - 1)
+            lo, hi = max(t_lo, ts[k] - step), min(t_hi, ts[k] + step)
+        else:
+            return None
+        inside = np.flatnonzero(vals < 0)
+    k = int(inside[0])
+    lo, hi = float(ts[k - 1]), float(ts[k])
+    for _ in range(rounds):
+        ts = np.linspace(lo, hi, samples)
+        vals = depth(ts)
+        k = int(np.flatnonzero(vals < 0)[0])
+        lo, hi = float(ts[k - 1]), float(ts[k])
+    return lo

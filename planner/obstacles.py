@@ -1,0 +1,404 @@
+"""Convex obstacles in 2D and 3D, one frozen dataclass per shape of the scene format.
+
+Every obstacle offers the same small interface:
+
+- ``signed_distance(points)``: exact, vectorised, negative inside; the planner's
+  own geometry and the tests' independent check (fcl is not involved);
+- ``contains(p, margin)``: inside the obstacle grown by ``margin``;
+- ``aabb()``: axis-aligned bounds;
+- ``fcl_geometry()``: the shape and pose for the collision world;
+- ``to_dict()``: the scene-format object it was read from.
+
+2D obstacles live in fcl as solids symmetric about z = 0 whose cut by that
+plane is the shape (prisms, cylinders, an ellipsoid): the distance from a point
+or segment in z = 0 to such a solid is realised in z = 0, so 3D capsule checks
+answer the 2D question exactly.
+
+>>> Circle(center=(0.0, 0.0), radius=1.0).signed_distance(np.array([[3.0, 4.0]]))
+array([4.])
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import ClassVar, Union
+
+import fcl
+import numpy as np
+
+from .geometry import (
+    ccw,
+    ellipsoid_signed_distance,
+    extrusion_signed_distance,
+    polygon_signed_distance,
+    revolve_coordinates,
+    rotation_2d,
+    rotation_z,
+    slab_signed_distance,
+)
+
+Array = np.ndarray
+
+
+def _convex_prism(footprint_ccw: Array, zmin: float, zmax: float) -> fcl.Convex:
+    """fcl.Convex for a convex polygon extruded between two heights."""
+    n = len(footprint_ccw)
+    bottom = np.column_stack([footprint_ccw, np.full(n, zmin)])
+    top = np.column_stack([footprint_ccw, np.full(n, zmax)])
+    verts = np.vstack([bottom, top])
+    faces: list[int] = [n, *range(n - 1, -1, -1)]  # bottom, outward normal -z
+    faces += [n, *range(n, 2 * n)]  # top, +z
+    for i in range(n):
+        j = (i + 1) % n
+        faces += [4, i, j, n + j, n + i]
+    return fcl.Convex(verts, n + 2, np.array(faces, dtype=np.int64))
+
+
+class _Base:
+    dim: ClassVar[int]
+    kind: ClassVar[str]
+
+    def signed_distance(self, points: Array) -> Array:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def contains(self, point, margin: float = 0.0) -> bool:
+        """True when `point` is strictly inside the obstacle grown by `margin`."""
+        p = np.asarray(point, float).reshape(1, -1)
+        return bool(self.signed_distance(p)[0] < margin)
+
+    def distance(self, point) -> float:
+        return float(self.signed_distance(np.asarray(point, float).reshape(1, -1))[0])
+
+
+# ---------------------------------------------------------------- 2D shapes
+
+
+class _Polygonal2D(_Base):
+    dim = 2
+
+    @property
+    def vertices(self) -> Array:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def signed_distance(self, points: Array) -> Array:
+        return polygon_signed_distance(np.asarray(points, float)[:, :2], self.vertices)
+
+    def aabb(self) -> tuple[Array, Array]:
+        v = self.vertices
+        return v.min(axis=0), v.max(axis=0)
+
+    def fcl_geometry(self) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
+        lo, hi = self.aabb()
+        half = float(max(hi - lo)) + 1.0
+        return _convex_prism(self.vertices, -half, half), fcl.Transform()
+
+
+@dataclass(frozen=True)
+class Rectangle(_Polygonal2D):
+    center: tuple[float, float]
+    size: tuple[float, float]
+    yaw: float = 0.0  # degrees
+
+    kind = "rectangle"
+
+    @cached_property
+    def vertices(self) -> Array:
+        w, h = self.size[0] / 2, self.size[1] / 2
+        corners = np.array([[-w, -h], [w, -h], [w, h], [-w, h]])
+        return corners @ rotation_2d(np.radians(self.yaw)).T + np.asarray(self.center, float)
+
+    def to_dict(self) -> dict:
+        return {"type": self.kind, "center": list(self.center), "size": list(self.size), "yaw": self.yaw}
+
+
+@dataclass(frozen=True)
+class Polygon(_Polygonal2D):
+    points: tuple[tuple[float, float], ...]
+
+    kind = "polygon"
+
+    @cached_property
+    def vertices(self) -> Array:
+        return ccw(np.asarray(self.points, float))
+
+    def to_dict(self) -> dict:
+        return {"type": self.kind, "vertices": [list(p) for p in self.points]}
+
+
+@dataclass(frozen=True)
+class Circle(_Base):
+    center: tuple[float, float]
+    radius: float
+
+    dim = 2
+    kind = "circle"
+
+    def signed_distance(self, points: Array) -> Array:
+        p = np.asarray(points, float)[:, :2]
+        return np.linalg.norm(p - np.asarray(self.center, float), axis=1) - self.radius
+
+    def aabb(self) -> tuple[Array, Array]:
+        c = np.asarray(self.center, float)
+        return c - self.radius, c + self.radius
+
+    def fcl_geometry(self) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
+        half = 2.0 * self.radius + 1.0
+        return fcl.Cylinder(self.radius, 2 * half), fcl.Transform(np.array([*self.center, 0.0]))
+
+    def to_dict(self) -> dict:
+        return {"type": self.kind, "center": list(self.center), "radius": self.radius}
+
+
+@dataclass(frozen=True)
+class Ellipse(_Base):
+    center: tuple[float, float]
+    axes: tuple[float, float]  # semi-axes a (along yaw), b
+    yaw: float = 0.0  # degrees
+
+    dim = 2
+    kind = "ellipse"
+
+    @cached_property
+    def rotation(self) -> Array:
+        return rotation_2d(np.radians(self.yaw))
+
+    def to_local(self, points: Array) -> Array:
+        return (np.asarray(points, float)[:, :2] - np.asarray(self.center, float)) @ self.rotation
+
+    def to_world(self, local: Array) -> Array:
+        return np.asarray(local, float) @ self.rotation.T + np.asarray(self.center, float)
+
+    def signed_distance(self, points: Array) -> Array:
+        return ellipsoid_signed_distance(self.to_local(points), np.asarray(self.axes, float))
+
+    def aabb(self) -> tuple[Array, Array]:
+        a, b = self.axes
+        t = np.radians(self.yaw)
+        ex = np.hypot(a * np.cos(t), b * np.sin(t))
+        ey = np.hypot(a * np.sin(t), b * np.cos(t))
+        c = np.asarray(self.center, float)
+        return c - [ex, ey], c + [ex, ey]
+
+    def fcl_geometry(self) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
+        a, b = self.axes
+        rot = rotation_z(np.radians(self.yaw))
+        return fcl.Ellipsoid(a, b, max(a, b)), fcl.Transform(rot, np.array([*self.center, 0.0]))
+
+    def to_dict(self) -> dict:
+        return {"type": self.kind, "center": list(self.center), "axes": list(self.axes), "yaw": self.yaw}
+
+
+# ---------------------------------------------------------------- 3D shapes
+
+
+class _Extruded3D(_Base):
+    """A convex footprint between two heights (box, prism)."""
+
+    dim = 3
+
+    @property
+    def footprint(self) -> Array:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def signed_distance(self, points: Array) -> Array:
+        p = np.asarray(points, float)
+        d_xy = polygon_signed_distance(p[:, :2], self.footprint)
+        return extrusion_signed_distance(d_xy, slab_signed_distance(p[:, 2], self.z_range[0], self.z_range[1]))
+
+    def aabb(self) -> tuple[Array, Array]:
+        f = self.footprint
+        zlo, zhi = self.z_range
+        return np.array([*f.min(axis=0), zlo]), np.array([*f.max(axis=0), zhi])
+
+    def fcl_geometry(self) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
+        zlo, zhi = self.z_range
+        return _convex_prism(self.footprint, zlo, zhi), fcl.Transform()
+
+    @property
+    def z_range(self) -> tuple[float, float]:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class Box(_Extruded3D):
+    center: tuple[float, float, float]
+    size: tuple[float, float, float]
+    yaw: float = 0.0
+
+    kind = "box"
+
+    @cached_property
+    def footprint(self) -> Array:
+        return Rectangle(self.center[:2], self.size[:2], self.yaw).vertices
+
+    @property
+    def z_range(self) -> tuple[float, float]:
+        return self.center[2] - self.size[2] / 2, self.center[2] + self.size[2] / 2
+
+    def fcl_geometry(self) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
+        rot = rotation_z(np.radians(self.yaw))
+        return fcl.Box(*self.size), fcl.Transform(rot, np.asarray(self.center, float))
+
+    def to_dict(self) -> dict:
+        return {"type": self.kind, "center": list(self.center), "size": list(self.size), "yaw": self.yaw}
+
+
+@dataclass(frozen=True)
+class Prism(_Extruded3D):
+    points: tuple[tuple[float, float], ...]
+    z: tuple[float, float]
+
+    kind = "prism"
+
+    @cached_property
+    def footprint(self) -> Array:
+        return ccw(np.asarray(self.points, float))
+
+    @property
+    def z_range(self) -> tuple[float, float]:
+        return float(self.z[0]), float(self.z[1])
+
+    def to_dict(self) -> dict:
+        return {"type": self.kind, "vertices": [list(p) for p in self.points], "z": list(self.z)}
+
+
+@dataclass(frozen=True)
+class Sphere(_Base):
+    center: tuple[float, float, float]
+    radius: float
+
+    dim = 3
+    kind = "sphere"
+
+    def signed_distance(self, points: Array) -> Array:
+        return np.linalg.norm(np.asarray(points, float) - np.asarray(self.center, float), axis=1) - self.radius
+
+    def aabb(self) -> tuple[Array, Array]:
+        c = np.asarray(self.center, float)
+        return c - self.radius, c + self.radius
+
+    def fcl_geometry(self) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
+        return fcl.Sphere(self.radius), fcl.Transform(np.asarray(self.center, float))
+
+    def to_dict(self) -> dict:
+        return {"type": self.kind, "center": list(self.center), "radius": self.radius}
+
+
+@dataclass(frozen=True)
+class Ellipsoid(_Base):
+    center: tuple[float, float, float]
+    axes: tuple[float, float, float]
+    yaw: float = 0.0
+
+    dim = 3
+    kind = "ellipsoid"
+
+    @cached_property
+    def rotation(self) -> Array:
+        return rotation_z(np.radians(self.yaw))
+
+    def to_local(self, points: Array) -> Array:
+        return (np.asarray(points, float) - np.asarray(self.center, float)) @ self.rotation
+
+    def to_world(self, local: Array) -> Array:
+        return np.asarray(local, float) @ self.rotation.T + np.asarray(self.center, float)
+
+    def signed_distance(self, points: Array) -> Array:
+        return ellipsoid_signed_distance(self.to_local(points), np.asarray(self.axes, float))
+
+    def aabb(self) -> tuple[Array, Array]:
+        a, b, c = self.axes
+        t = np.radians(self.yaw)
+        ex = np.hypot(a * np.cos(t), b * np.sin(t))
+        ey = np.hypot(a * np.sin(t), b * np.cos(t))
+        ctr = np.asarray(self.center, float)
+        return ctr - [ex, ey, c], ctr + [ex, ey, c]
+
+    def fcl_geometry(self) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
+        return fcl.Ellipsoid(*self.axes), fcl.Transform(self.rotation, np.asarray(self.center, float))
+
+    def to_dict(self) -> dict:
+        return {"type": self.kind, "center": list(self.center), "axes": list(self.axes), "yaw": self.yaw}
+
+
+@dataclass(frozen=True)
+class Cylinder(_Base):
+    base: tuple[float, float, float]
+    radius: float
+    height: float
+
+    dim = 3
+    kind = "cylinder"
+
+    @property
+    def z_range(self) -> tuple[float, float]:
+        return self.base[2], self.base[2] + self.height
+
+    def signed_distance(self, points: Array) -> Array:
+        p = np.asarray(points, float)
+        d_xy = np.linalg.norm(p[:, :2] - np.asarray(self.base[:2], float), axis=1) - self.radius
+        return extrusion_signed_distance(d_xy, slab_signed_distance(p[:, 2], *self.z_range))
+
+    def aabb(self) -> tuple[Array, Array]:
+        x, y, z = self.base
+        r = self.radius
+        return np.array([x - r, y - r, z]), np.array([x + r, y + r, z + self.height])
+
+    def fcl_geometry(self) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
+        x, y, z = self.base
+        return fcl.Cylinder(self.radius, self.height), fcl.Transform(np.array([x, y, z + self.height / 2]))
+
+    def to_dict(self) -> dict:
+        return {"type": self.kind, "base": list(self.base), "radius": self.radius, "height": self.height}
+
+
+@dataclass(frozen=True)
+class Cone(_Base):
+    base: tuple[float, float, float]
+    radius: float
+    height: float
+
+    dim = 3
+    kind = "cone"
+
+    @cached_property
+    def meridian(self) -> Array:
+        """The cone's cut by a half-plane through its axis, in (r, z - base_z), CCW."""
+        return np.array([[0.0, 0.0], [self.radius, 0.0], [0.0, self.height]])
+
+    @property
+    def z_range(self) -> tuple[float, float]:
+        return self.base[2], self.base[2] + self.height
+
+    def radius_at(self, z: float) -> float:
+        """Radius of the horizontal cut at height z (0 outside the cone's heights)."""
+        frac = (z - self.base[2]) / self.height
+        return float(self.radius * (1.0 - frac)) if 0.0 <= frac <= 1.0 else 0.0
+
+    def signed_distance(self, points: Array) -> Array:
+        # Exact outside; inside, the depth also counts the axis edge, so it is
+        # too shallow but keeps the right sign.
+        rz = revolve_coordinates(np.asarray(points, float), np.asarray(self.base[:2], float), self.base[2])
+        return polygon_signed_distance(rz, self.meridian)
+
+    def aabb(self) -> tuple[Array, Array]:
+        x, y, z = self.base
+        r = self.radius
+        return np.array([x - r, y - r, z]), np.array([x + r, y + r, z + self.height])
+
+    def fcl_geometry(self) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
+        # fcl's cone is centred on its axis with the apex at +height/2.
+        x, y, z = self.base
+        return fcl.Cone(self.radius, self.height), fcl.Transform(np.array([x, y, z + self.height / 2]))
+
+    def to_dict(self) -> dict:
+        return {"type": self.kind, "base": list(self.base), "radius": self.radius, "height": self.height}
+
+
+Obstacle2D = Union[Rectangle, Polygon, Circle, Ellipse]
+Obstacle3D = Union[Box, Prism, Sphere, Ellipsoid, Cylinder, Cone]
+Obstacle = Union[Obstacle2D, Obstacle3D]
+
+SHAPES_2D = {cls.kind: cls for cls in (Rectangle, Polygon, Circle, Ellipse)}
+SHAPES_3D = {cls.kind: cls for cls in (Box, Prism, Sphere, Ellipsoid, Cylinder, Cone)}
