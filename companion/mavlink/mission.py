@@ -1,0 +1,284 @@
+"""The mission transfer protocol, one client for mission, fence and rally.
+
+Follows the MAVLink mission protocol: a timeout per step (1.5 s by default),
+5 retries of a step before `TIMEOUT`, item requests answered in whatever
+order and as often as they come (MISSION_REQUEST_INT and legacy
+MISSION_REQUEST alike), MISSION_ACK errors mapped to `MissionResult`.
+
+Two ArduPilot habits shape it:
+
+- A repeated item is answered with MAV_MISSION_INVALID_SEQUENCE and the
+  vehicle carries on, so such an ack during an upload is not the end.
+- The final MISSION_ACK can be lost. Rather than guess, the client then
+  downloads the plan and compares it with what it sent: equal is success,
+  anything else is `TIMEOUT`.
+
+A transfer is cancellable: cancelling the awaiting task sends
+MISSION_ACK(OPERATION_CANCELLED) to the vehicle and leaves no task behind.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from dataclasses import dataclass, replace
+from enum import Enum, IntEnum
+from typing import Callable
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from companion.mavlink import extensions
+from companion.mavlink.errors import LinkError
+from companion.mavlink.heartbeat import Autopilot, Flavour
+from companion.mavlink.items import MissionItem, renumber
+from companion.mavlink.link import Link, Message, addressed_to, from_system
+
+Progress = Callable[[int, int], None]
+
+
+class MissionType(IntEnum):
+    MISSION = mavlink.MAV_MISSION_TYPE_MISSION
+    FENCE = mavlink.MAV_MISSION_TYPE_FENCE
+    RALLY = mavlink.MAV_MISSION_TYPE_RALLY
+
+
+class MissionResult(Enum):
+    SUCCESS = "success"
+    ERROR = "error"
+    UNSUPPORTED_FRAME = "unsupported_frame"
+    UNSUPPORTED = "unsupported"
+    NO_SPACE = "no_space"
+    INVALID = "invalid"
+    INVALID_PARAM = "invalid_param"
+    INVALID_SEQUENCE = "invalid_sequence"
+    DENIED = "denied"
+    CANCELLED = "cancelled"  # the vehicle cancelled the transfer
+    TIMEOUT = "timeout"
+    BUSY = "busy"  # another transfer of ours runs on this link
+
+
+_ACK_RESULTS = {
+    mavlink.MAV_MISSION_ACCEPTED: MissionResult.SUCCESS,
+    mavlink.MAV_MISSION_ERROR: MissionResult.ERROR,
+    mavlink.MAV_MISSION_UNSUPPORTED_FRAME: MissionResult.UNSUPPORTED_FRAME,
+    mavlink.MAV_MISSION_UNSUPPORTED: MissionResult.UNSUPPORTED,
+    mavlink.MAV_MISSION_NO_SPACE: MissionResult.NO_SPACE,
+    mavlink.MAV_MISSION_INVALID: MissionResult.INVALID,
+    mavlink.MAV_MISSION_INVALID_SEQUENCE: MissionResult.INVALID_SEQUENCE,
+    mavlink.MAV_MISSION_DENIED: MissionResult.DENIED,
+    mavlink.MAV_MISSION_OPERATION_CANCELLED: MissionResult.CANCELLED,
+}
+
+
+def result_of_ack(code: int) -> MissionResult:
+    """MAV_MISSION_RESULT -> MissionResult (INVALID_PARAM1..7 all map to INVALID_PARAM)."""
+    if mavlink.MAV_MISSION_INVALID_PARAM1 <= code <= mavlink.MAV_MISSION_INVALID_PARAM7:
+        return MissionResult.INVALID_PARAM
+    return _ACK_RESULTS.get(code, MissionResult.ERROR)
+
+
+class MissionError(LinkError):
+    """A mission, fence or rally transfer that did not succeed; `.result` says why."""
+
+    def __init__(self, result: MissionResult, detail: str = "", mission_type: MissionType | None = None) -> None:
+        self.mission_type = mission_type
+        prefix = f"{mission_type.name.lower()} " if mission_type is not None else ""
+        super().__init__(result, prefix + detail)
+
+
+@dataclass(frozen=True)
+class TransferConfig:
+    """The spec's defaults: 1.5 s per step, 5 retries."""
+
+    timeout_s: float = 1.5
+    retries: int = 5
+    verify_lost_ack: bool = True  # download and compare when the final ack never comes
+
+
+@dataclass(frozen=True)
+class Download:
+    items: list[MissionItem]
+    opaque_id: int  # the vehicle's id of this plan; 0 when it gives none
+
+
+class MissionClient:
+    """Mission, fence and rally transfers with one autopilot."""
+
+    def __init__(self, link: Link, autopilot: Autopilot, config: TransferConfig = TransferConfig()) -> None:
+        self.link = link
+        self.autopilot = autopilot
+        self.config = config
+        self._lock = asyncio.Lock()
+        self._from_vehicle = from_system(autopilot.system_id, autopilot.component_id)
+        self._to_us = addressed_to(link)
+
+    # ---- helpers ----
+
+    def _subscribe(self, mission_type: MissionType, *types: str):
+        def match(msg: Message) -> bool:
+            return (self._from_vehicle(msg) and self._to_us(msg)
+                    and int(getattr(msg, "mission_type", 0)) == int(mission_type))
+        return self.link.subscribe(*types, predicate=match)
+
+    @property
+    def _target(self) -> tuple[int, int]:
+        return self.autopilot.system_id, self.autopilot.component_id
+
+    def _cancel(self, mission_type: MissionType) -> None:
+        self.link.send(self.link.mav.mission_ack_encode(*self._target, mavlink.MAV_MISSION_OPERATION_CANCELLED,
+                                                        int(mission_type)))
+
+    # ---- download ----
+
+    async def download(self, mission_type: MissionType = MissionType.MISSION,
+                       progress: Progress | None = None) -> list[MissionItem]:
+        """The vehicle's plan of this type, items numbered 0..n-1 (ArduPilot's mission: seq 0 is home)."""
+        return (await self.download_with_id(mission_type, progress)).items
+
+    async def download_with_id(self, mission_type: MissionType = MissionType.MISSION,
+                               progress: Progress | None = None) -> Download:
+        async with self._lock:
+            return await self._guarded(mission_type, self._download(mission_type, progress))
+
+    async def _guarded(self, mission_type: MissionType, coro):
+        try:
+            return await coro
+        except asyncio.CancelledError:
+            self._cancel(mission_type)
+            raise
+
+    async def _download(self, mission_type: MissionType, progress: Progress | None) -> Download:
+        cfg = self.config
+        mt = int(mission_type)
+        with self._subscribe(mission_type, "MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_ACK") as sub:
+            request_list = self.link.mav.mission_request_list_encode(*self._target, mt)
+            self.link.send(request_list)
+            count_msg = await self._await(sub, mission_type, ("MISSION_COUNT",), lambda: self.link.send(request_list),
+                                          "no MISSION_COUNT")
+            count = int(count_msg.count)
+            opaque_id = extensions.read(count_msg, extensions.COUNT_OPAQUE_ID)
+            items: dict[int, MissionItem] = {}
+            for seq in range(count):
+                request = self.link.mav.mission_request_int_encode(*self._target, seq, mt)
+                self.link.send(request)
+                while seq not in items:
+                    msg = await self._await(sub, mission_type, ("MISSION_ITEM_INT", "MISSION_ITEM"),
+                                            lambda r=request: self.link.send(r), f"no item {seq} of {count}")
+                    if 0 <= msg.seq < count and msg.seq not in items:
+                        items[int(msg.seq)] = MissionItem.from_msg(msg)
+                if progress is not None:
+                    progress(seq + 1, count)
+            self.link.send(self.link.mav.mission_ack_encode(*self._target, mavlink.MAV_MISSION_ACCEPTED, mt))
+        return Download([replace(items[i], mission_type=mt) for i in range(count)], opaque_id)
+
+    async def _await(self, sub, mission_type: MissionType, wanted: tuple[str, ...],
+                     resend: Callable[[], None], what: str) -> Message:
+        """The next message of a wanted type, resending on timeout; vehicle NACKs raise."""
+        tries = 0
+        while True:
+            try:
+                msg = await sub.get(self.config.timeout_s)
+            except TimeoutError:
+                tries += 1
+                if tries > self.config.retries:
+                    raise MissionError(MissionResult.TIMEOUT, f"{what} after {tries} tries",
+                                       mission_type) from None
+                resend()
+                continue
+            if msg.get_type() in wanted:
+                return msg
+            if msg.get_type() == "MISSION_ACK" and msg.type != mavlink.MAV_MISSION_ACCEPTED:
+                raise MissionError(result_of_ack(msg.type), "refused by the vehicle", mission_type)
+
+    # ---- upload ----
+
+    async def upload(self, items: list[MissionItem], mission_type: MissionType = MissionType.MISSION,
+                     progress: Progress | None = None) -> int:
+        """Replace the vehicle's plan of this type; returns the vehicle's opaque id of it (0 if none).
+
+        Items are renumbered 0..n-1 and given this mission type. For an
+        ArduPilot mission, seq 0 is home.
+        """
+        mt = int(mission_type)
+        plan = [replace(item, mission_type=mt) for item in renumber(list(items))]
+        async with self._lock:
+            return await self._guarded(mission_type, self._upload(plan, mission_type, progress))
+
+    async def _upload(self, plan: list[MissionItem], mission_type: MissionType, progress: Progress | None) -> int:
+        cfg = self.config
+        mt = int(mission_type)
+        n = len(plan)
+        count_msg = self.link.mav.mission_count_encode(*self._target, n, mt)
+        with self._subscribe(mission_type, "MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK") as sub:
+            self.link.send(count_msg)
+            last_sent: Message = count_msg
+            highest = -1
+            tries = 0
+            saw_invalid_sequence = False
+            while True:
+                try:
+                    msg = await sub.get(cfg.timeout_s)
+                except TimeoutError:
+                    tries += 1
+                    if tries <= cfg.retries:
+                        self.link.send(last_sent)
+                        continue
+                    if highest == n - 1 and cfg.verify_lost_ack:
+                        return await self._verify(plan, mission_type)
+                    result = MissionResult.INVALID_SEQUENCE if saw_invalid_sequence else MissionResult.TIMEOUT
+                    raise MissionError(result, f"upload stalled after item {highest} of {n}", mission_type)
+                kind = msg.get_type()
+                if kind in ("MISSION_REQUEST", "MISSION_REQUEST_INT"):
+                    seq = int(msg.seq)
+                    if not 0 <= seq < n:
+                        continue
+                    last_sent = plan[seq].to_msg(*self._target)
+                    self.link.send(last_sent)
+                    if seq > highest:
+                        highest, tries = seq, 0
+                        if progress is not None:
+                            progress(seq + 1, n)
+                    continue
+                # MISSION_ACK
+                code = int(msg.type)
+                if code == mavlink.MAV_MISSION_ACCEPTED:
+                    if highest == n - 1:
+                        return extensions.read(msg, extensions.ACK_OPAQUE_ID)
+                    continue  # a late ack of an earlier transfer
+                if code == mavlink.MAV_MISSION_INVALID_SEQUENCE:
+                    saw_invalid_sequence = True  # ArduPilot's answer to a repeated item: it carries on
+                    continue
+                raise MissionError(result_of_ack(code), "refused by the vehicle", mission_type)
+
+    async def _verify(self, plan: list[MissionItem], mission_type: MissionType) -> int:
+        """After a lost final ack: the upload succeeded iff the vehicle now holds the plan."""
+        try:
+            got = await self._download(mission_type, None)
+        except MissionError:
+            raise MissionError(MissionResult.TIMEOUT, "final ack lost and read-back failed", mission_type) from None
+        if plans_equal(plan, got.items, mission_type, self.autopilot):
+            return got.opaque_id
+        raise MissionError(MissionResult.TIMEOUT, "final ack lost and the vehicle holds another plan", mission_type)
+
+    # ---- clear ----
+
+    async def clear(self, mission_type: MissionType = MissionType.MISSION) -> None:
+        """Remove the vehicle's plan of this type (ArduPilot keeps home at mission seq 0)."""
+        mt = int(mission_type)
+        async with self._lock:
+            with self._subscribe(mission_type, "MISSION_ACK") as sub:
+                clear = self.link.mav.mission_clear_all_encode(*self._target, mt)
+                self.link.send(clear)
+                ack = await self._await(sub, mission_type, ("MISSION_ACK",), lambda: self.link.send(clear),
+                                        "no MISSION_ACK to MISSION_CLEAR_ALL")
+                assert ack.type == mavlink.MAV_MISSION_ACCEPTED
+
+
+def plans_equal(sent: list[MissionItem], stored: list[MissionItem], mission_type: MissionType,
+                autopilot: Autopilot | None = None) -> bool:
+    """Item-by-item equality as a vehicle stores items; ArduPilot's mission seq 0 (home) is not compared."""
+    if len(sent) != len(stored):
+        return False
+    skip_home = (mission_type == MissionType.MISSION and autopilot is not None
+                 and autopilot.flavour is Flavour.ARDUPILOT)
+    pairs = list(zip(renumber(sent), stored))[1 if skip_home else 0:]
+    return all(a.same_as(b) for a, b in pairs)
