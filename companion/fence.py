@@ -49,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-from companion.geodesy import GeoPoint, geodetic_to_enu
+from companion.geodesy import GeoPoint, horizontal_to_enu
 from companion.mavlink.items import MissionItem
 
 CMD_RETURN = 5000
@@ -285,8 +285,7 @@ def fence_to_world(
     groups = group_zones(fence_items)
     pts = [it for _, run in groups for it in run]
     if pts:
-        e, n, _ = geodetic_to_enu([p.lat_deg for p in pts], [p.lon_deg for p in pts],
-                                  np.full(len(pts), home.alt_m), home)
+        e, n = horizontal_to_enu([p.lat_deg for p in pts], [p.lon_deg for p in pts], home)
         enu = {id(p): (float(x), float(y)) for p, x, y in zip(pts, np.atleast_1d(e), np.atleast_1d(n))}
     else:
         enu = {}

@@ -137,3 +137,25 @@ def to_geodetic(points_enu: ArrayLike, home: GeoPoint) -> np.ndarray:
     """(N, 3) east/north/up rows -> (N, 3) lat/lon/alt rows."""
     p = np.asarray(points_enu, dtype=float)
     return np.stack(enu_to_geodetic(p[..., 0], p[..., 1], p[..., 2], home), axis=-1)
+
+
+def horizontal_to_enu(lat_deg: ArrayLike, lon_deg: ArrayLike, home: GeoPoint) -> tuple[np.ndarray, np.ndarray]:
+    """East, north of points taken at home's altitude: the planner's x, y.
+
+    The planner's z is altitude above home, kept separate from x, y, so a
+    point's x, y do not depend on its altitude.
+    """
+    e, n, _ = geodetic_to_enu(lat_deg, lon_deg, np.full(np.shape(lat_deg), home.alt_m), home)
+    return e, n
+
+
+def enu_to_horizontal(east_m: ArrayLike, north_m: ArrayLike, home: GeoPoint) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of horizontal_to_enu: latitude, longitude of planner x, y."""
+    e = np.asarray(east_m, dtype=float)
+    n = np.asarray(north_m, dtype=float)
+    up = -(e**2 + n**2) / (2.0 * WGS84_A_M)  # the tangent plane's drop below home's altitude, first guess
+    for _ in range(2):
+        lat, lon, h = enu_to_geodetic(e, n, up, home)
+        up = up - (h - home.alt_m)  # put the point back on home's altitude
+    lat, lon, _ = enu_to_geodetic(e, n, up, home)
+    return lat, lon
