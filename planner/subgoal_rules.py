@@ -1,0 +1,105 @@
+"""The per-shape sub-goal rules, looked up by obstacle class.
+
+A rule answers two questions about one blocking obstacle, in any dimension:
+
+``candidates(obstacle, s, f, margin) -> list[ndarray]``
+    The alternative sub-goals for passing `obstacle` on the way s -> f: both
+    sides in 2D (in 3D also over the top and the other faces' edges). Every
+    point lies outside the obstacle grown by `margin` (= clearance + a small
+    epsilon), so a straight segment between two such points that the
+    collision world accepts keeps the clearance. The search
+    (`planner.search`) explores all of them best-first; a rule should return
+    points from a finite set per obstacle (its vertices, or fixed points
+    hugging a curve) so that an enclosed goal exhausts the search instead of
+    running it forever. Order does not matter; the list may be empty.
+
+``paper_subgoal(obstacle, s, f, hit_point, margin) -> ndarray | None``
+    The paper's single greedy choice (Algorithm 3.1, Theorems 3.1/3.2,
+    Sec. 3.2 tangents, Algorithm 4.1). `hit_point` is where s -> f first
+    enters the obstacle grown by the clearance. Returns one point, shape
+    (d,), or a short chain of points to visit in order, shape (k, d)
+    (Algorithm 3.1's "sub-goals O2 and O3"), or None when the rule has no
+    answer (the greedy walk then reports failure).
+
+Rules register with `register(cls, candidates=..., paper=...)`; lookup walks
+the class's MRO, so a rule for a base class serves its subclasses.
+`planner.subgoal2d` registers the 2D shapes, `planner.subgoal3d` the 3D ones;
+`load_builtin_rules()` imports both (a missing module is skipped).
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+Array = np.ndarray
+CandidatesFn = Callable[[object, Array, Array, float], "list[Array]"]
+PaperFn = Callable[[object, Array, Array, Array, float], Optional[Array]]
+
+
+@dataclass(frozen=True)
+class Rule:
+    """One shape's sub-goal rule: search alternatives and the paper's greedy pick."""
+
+    candidates: CandidatesFn
+    paper: PaperFn | None = None
+
+
+_RULES: dict[type, Rule] = {}
+_BUILTIN_MODULES = ("planner.subgoal2d", "planner.subgoal3d")
+_loaded = False
+
+
+def register(cls: type, *, candidates: CandidatesFn, paper: PaperFn | None = None) -> None:
+    """Register (or replace) the rule for obstacles of class `cls`."""
+    _RULES[cls] = Rule(candidates=candidates, paper=paper)
+
+
+def load_builtin_rules() -> None:
+    """Import the modules that register the built-in rules (once)."""
+    global _loaded
+    if _loaded:
+        return
+    _loaded = True
+    for name in _BUILTIN_MODULES:
+        try:
+            importlib.import_module(name)
+        except ModuleNotFoundError as exc:  # a module not written yet
+            if exc.name != name:
+                raise
+
+
+def rule_for(obstacle) -> Rule | None:
+    """The rule registered for the obstacle's class (or a base class), else None."""
+    load_builtin_rules()
+    for cls in type(obstacle).__mro__:
+        rule = _RULES.get(cls)
+        if rule is not None:
+            return rule
+    return None
+
+
+def candidates(obstacle, s, f, margin: float) -> list[Array]:
+    """Alternative sub-goals around `obstacle` for s -> f (empty without a rule)."""
+    rule = rule_for(obstacle)
+    if rule is None:
+        return []
+    return rule.candidates(obstacle, np.asarray(s, float), np.asarray(f, float), float(margin))
+
+
+def paper_subgoal(obstacle, s, f, hit_point, margin: float) -> Array | None:
+    """The paper's greedy sub-goal(s) for `obstacle` on s -> f, or None."""
+    rule = rule_for(obstacle)
+    if rule is None or rule.paper is None:
+        return None
+    return rule.paper(obstacle, np.asarray(s, float), np.asarray(f, float),
+                      np.asarray(hit_point, float), float(margin))
+
+
+def registered() -> dict[type, Rule]:
+    """A copy of the registry, for reports and tests."""
+    load_builtin_rules()
+    return dict(_RULES)
