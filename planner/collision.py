@@ -16,6 +16,7 @@ segments, obstacle indices and `Hit`s.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 from typing import Iterable, Sequence
 
 import fcl
@@ -28,6 +29,8 @@ Array = np.ndarray
 # fcl's capsules and spheres need a positive radius; with clearance 0 a path
 # may touch an obstacle, and this radius is far below every tolerance used.
 _MIN_RADIUS = 1e-7
+_REQUEST_FIRST = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)
+_REQUEST_ALL = fcl.CollisionRequest(num_max_contacts=100000, enable_contact=False)
 
 
 @dataclass(frozen=True)
@@ -39,14 +42,17 @@ class Hit:
     point: Array
 
 
-def _frame_for(direction: Array) -> Array:
-    """A rotation whose third column is the unit vector `direction`."""
-    u = direction
-    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = np.cross(helper, u)
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(u, e1)
-    return np.column_stack([e1, e2, u])
+def _quaternion_z_to(ux: float, uy: float, uz: float) -> Array:
+    """Unit quaternion (w, x, y, z) turning the z axis onto the unit vector u.
+
+    Plain float arithmetic: this runs once per segment query, where numpy's
+    per-call overhead used to dominate.
+    """
+    w = 1.0 + uz
+    if w < 1e-12:  # u = -z: half a turn about x
+        return np.array([0.0, 1.0, 0.0, 0.0])
+    n = math.sqrt(w * w + uy * uy + ux * ux)
+    return np.array([w / n, -uy / n, ux / n, 0.0])
 
 
 class CollisionWorld:
@@ -83,8 +89,7 @@ class CollisionWorld:
         self.checks += 1
         if not self._objects:
             return set()
-        request = fcl.CollisionRequest(num_max_contacts=1 if first_only else 100000, enable_contact=False)
-        data = fcl.CollisionData(request=request)
+        data = fcl.CollisionData(request=_REQUEST_FIRST if first_only else _REQUEST_ALL)
         self._manager.collide(fcl.CollisionObject(geom, tf), data, fcl.defaultCollisionCallback)
         found: set[int] = set()
         for contact in data.result.contacts:
@@ -97,15 +102,17 @@ class CollisionWorld:
     def _segment_query(self, a, b, clearance: float | None, first_only: bool) -> set[int]:
         radius = max(self.clearance if clearance is None else clearance, _MIN_RADIUS)
         pa, pb = self._lift(a), self._lift(b)
-        d = pb - pa
-        length = float(np.linalg.norm(d))
+        dx, dy, dz = float(pb[0] - pa[0]), float(pb[1] - pa[1]), float(pb[2] - pa[2])
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
         if length < 1e-12:
             return self._query(fcl.Sphere(radius), fcl.Transform(pa), first_only)
-        tf = fcl.Transform(_frame_for(d / length), (pa + pb) / 2)
+        tf = fcl.Transform(_quaternion_z_to(dx / length, dy / length, dz / length), (pa + pb) * 0.5)
         return self._query(fcl.Capsule(radius, length), tf, first_only)
 
     def in_bounds(self, p, tol: float = 1e-9) -> bool:
-        return True if self.bounds is None else self.bounds.contains(p, tol)
+        if self.bounds is None:
+            return True
+        return all(lo - tol <= float(x) <= hi + tol for x, lo, hi in zip(p, self.bounds.min, self.bounds.max))
 
     # ------------------------------------------------------------ queries
 
@@ -135,16 +142,25 @@ class CollisionWorld:
     def first_hit(self, a, b, clearance: float | None = None) -> Hit | None:
         """The obstacle the segment a -> b enters first (grown by clearance), and where.
 
-        Candidates come from the broadphase; they are refined in the order in
-        which the segment reaches their bounding boxes, stopping once no box
-        starts before the best entry found.
+        Candidates come from the broadphase. Shapes with an exact
+        ``segment_entry(a, b, margin)`` (circles, spheres, 2D polygons) answer
+        analytically; the others are refined by sampling in the order in which
+        the segment reaches their bounding boxes, stopping once no box starts
+        before the best entry found.
         """
         c = self.clearance if clearance is None else clearance
         a = np.asarray(a, float)
         b = np.asarray(b, float)
         spans = []
         for index in self._segment_query(a, b, clearance, False):
-            lo, hi = self.obstacles[index].aabb()
+            obstacle = self.obstacles[index]
+            exact = getattr(obstacle, "segment_entry", None)
+            if exact is not None:
+                t = exact(a, b, c)
+                if t is not None:
+                    spans.append((t, t, index))
+                continue
+            lo, hi = obstacle.aabb()
             span = slab_span(a, b, lo[: len(a)] - c, hi[: len(a)] + c)
             if span is not None:
                 spans.append((span[0], span[1], index))
@@ -152,7 +168,10 @@ class CollisionWorld:
         for t0, t1, index in sorted(spans):
             if best is not None and t0 > best.t:
                 break
-            t = entry_parameter(self.obstacles[index], a, b, c, t0, t1)
+            if t0 == t1 and getattr(self.obstacles[index], "segment_entry", None) is not None:
+                t = t0
+            else:
+                t = entry_parameter(self.obstacles[index], a, b, c, t0, t1)
             if t is not None and (best is None or t < best.t):
                 best = Hit(index, t, a + t * (b - a))
         return best

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+import math
 from typing import ClassVar, Union
 
 import fcl
@@ -53,6 +54,24 @@ def _convex_prism(footprint_ccw: Array, zmin: float, zmax: float) -> fcl.Convex:
         j = (i + 1) % n
         faces += [4, i, j, n + j, n + i]
     return fcl.Convex(verts, n + 2, np.array(faces, dtype=np.int64))
+
+
+def _ball_entry(a: Array, b: Array, center, radius: float) -> float | None:
+    """Smallest t in [0, 1] with |a + t (b - a) - center| <= radius, or None."""
+    fx = [float(a[k]) - float(center[k]) for k in range(len(center))]
+    dx = [float(b[k]) - float(a[k]) for k in range(len(center))]
+    cc = sum(v * v for v in fx) - radius * radius
+    if cc <= 0.0:
+        return 0.0
+    aa = sum(v * v for v in dx)
+    bb = sum(f * d for f, d in zip(fx, dx))
+    if aa <= 0.0 or bb >= 0.0:
+        return None
+    disc = bb * bb - aa * cc
+    if disc < 0.0:
+        return None
+    t = (-bb - math.sqrt(disc)) / aa
+    return t if t <= 1.0 else None
 
 
 class _Base:
@@ -92,6 +111,60 @@ class _Polygonal2D(_Base):
         lo, hi = self.aabb()
         half = float(max(hi - lo)) + 1.0
         return _convex_prism(self.vertices, -half, half), fcl.Transform()
+
+    @cached_property
+    def _half_planes(self) -> tuple[tuple[float, float, float, float, float], ...]:
+        """(nx, ny, h, vx, vy) per edge: outward unit normal, n . x <= h inside, start vertex."""
+        v = self.vertices
+        out = []
+        for i in range(len(v)):
+            x0, y0 = float(v[i, 0]), float(v[i, 1])
+            x1, y1 = float(v[(i + 1) % len(v), 0]), float(v[(i + 1) % len(v), 1])
+            ex, ey = x1 - x0, y1 - y0
+            n = math.hypot(ex, ey)
+            nx, ny = ey / n, -ex / n
+            out.append((nx, ny, nx * x0 + ny * y0, x0, y0))
+        return tuple(out)
+
+    def segment_entry(self, a: Array, b: Array, margin: float) -> float | None:
+        """Exact first t in [0, 1] where a -> b enters the polygon grown by `margin`.
+
+        Clip against the mitred offset (the edges pushed out by `margin`);
+        where that entry lies in a corner's mitre, the true entry is on the
+        corner's disc of radius `margin` (the Minkowski sum with a disc is
+        the offset edges plus vertex circles).
+        """
+        ax, ay = float(a[0]), float(a[1])
+        dx, dy = float(b[0]) - ax, float(b[1]) - ay
+        t0, t1 = 0.0, 1.0
+        for nx, ny, h, _, _ in self._half_planes:
+            num = h + margin - (nx * ax + ny * ay)
+            den = nx * dx + ny * dy
+            if abs(den) < 1e-300:
+                if num < 0.0:
+                    return None
+                continue
+            t = num / den
+            if den < 0.0:
+                if t > t0:
+                    t0 = t
+            elif t < t1:
+                t1 = t
+            if t0 > t1:
+                return None
+        if margin <= 0.0:
+            return t0
+        px, py = ax + t0 * dx, ay + t0 * dy
+        if self.distance((px, py)) <= margin * (1.0 + 1e-9) + 1e-12:
+            return t0
+        best = None
+        a2 = np.array([ax, ay])
+        b2 = np.array([ax + dx, ay + dy])
+        for _, _, _, vx, vy in self._half_planes:
+            t = _ball_entry(a2, b2, (vx, vy), margin)
+            if t is not None and t >= t0 - 1e-12 and (best is None or t < best):
+                best = t
+        return best
 
 
 @dataclass(frozen=True)
@@ -145,6 +218,10 @@ class Circle(_Base):
     def fcl_geometry(self) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
         half = 2.0 * self.radius + 1.0
         return fcl.Cylinder(self.radius, 2 * half), fcl.Transform(np.array([*self.center, 0.0]))
+
+    def segment_entry(self, a: Array, b: Array, margin: float) -> float | None:
+        """Exact first t in [0, 1] where a -> b comes within `margin` of the circle."""
+        return _ball_entry(a[:2], b[:2], self.center, self.radius + margin)
 
     def to_dict(self) -> dict:
         return {"type": self.kind, "center": list(self.center), "radius": self.radius}
@@ -280,6 +357,10 @@ class Sphere(_Base):
 
     def fcl_geometry(self) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
         return fcl.Sphere(self.radius), fcl.Transform(np.asarray(self.center, float))
+
+    def segment_entry(self, a: Array, b: Array, margin: float) -> float | None:
+        """Exact first t in [0, 1] where a -> b comes within `margin` of the sphere."""
+        return _ball_entry(a, b, self.center, self.radius + margin)
 
     def to_dict(self) -> dict:
         return {"type": self.kind, "center": list(self.center), "radius": self.radius}
