@@ -1,0 +1,139 @@
+"""What the service tells the operator: one short STATUSTEXT per outcome, and a fuller log line.
+
+STATUSTEXT carries 50 characters per message (longer text is chunked, but
+ground stations show the first chunk most prominently), so the ground
+station line is the outcome in a few words and the log line says what to
+do about it. Every line starts with "geoplan:" so an operator can filter
+the ground station's messages for it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from companion.fence import FenceWorld, FenceZone, point_in_polygon
+from companion.mission import PlannedMission
+
+PREFIX = "geoplan: "
+INFO = mavlink.MAV_SEVERITY_INFO
+NOTICE = mavlink.MAV_SEVERITY_NOTICE
+WARNING = mavlink.MAV_SEVERITY_WARNING
+CRITICAL = mavlink.MAV_SEVERITY_CRITICAL
+
+
+@dataclass(frozen=True)
+class Report:
+    """One outcome: `text` for the ground station, `log` for the log, `severity` for both."""
+
+    text: str
+    log: str
+    severity: int = INFO
+
+
+@dataclass(frozen=True)
+class PlanSummary:
+    """What planning changed, in numbers an operator can check."""
+
+    position_items: int  # in the new mission, home excluded
+    inserted: int  # waypoints added
+    zones_avoided: int  # zones the original straight legs broke (entered, or came within the clearance)
+    original_length_m: float
+    planned_length_m: float
+    legs: int
+
+    @property
+    def length_change_pct(self) -> float:
+        if self.original_length_m <= 0:
+            return 0.0
+        return 100.0 * (self.planned_length_m / self.original_length_m - 1.0)
+
+
+def summarize(planned: PlannedMission, world: FenceWorld) -> PlanSummary:
+    straight = [(leg.polyline_m[0], leg.polyline_m[-1]) for leg in planned.legs]
+    original = sum(math.dist(a, b) for a, b in straight)
+    new = sum(leg.length_m for leg in planned.legs)
+    broken = sum(1 for zone in world.zones if any(_breaks(zone, a, b, world.clearance_m) for a, b in straight))
+    positions = sum(1 for it in planned.items[1:] if it.is_position)
+    return PlanSummary(positions, planned.inserted_count, broken, original, new, len(planned.legs))
+
+
+# ---------------------------------------------------------------- zone tests on the straight legs
+
+def _segment_distance(p: np.ndarray, q: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Least distance between 2D segments pq and ab."""
+    def point_seg(x: np.ndarray, u: np.ndarray, v: np.ndarray) -> float:
+        d = v - u
+        t = 0.0 if not d.any() else float(np.clip(np.dot(x - u, d) / np.dot(d, d), 0.0, 1.0))
+        return float(np.linalg.norm(u + t * d - x))
+
+    def cross(o, u, v):
+        return (u[0] - o[0]) * (v[1] - o[1]) - (u[1] - o[1]) * (v[0] - o[0])
+
+    d1, d2, d3, d4 = cross(a, b, p), cross(a, b, q), cross(p, q, a), cross(p, q, b)
+    if ((d1 > 0) != (d2 > 0)) and ((d3 > 0) != (d4 > 0)) and d1 * d2 < 0 and d3 * d4 < 0:
+        return 0.0
+    return min(point_seg(p, a, b), point_seg(q, a, b), point_seg(a, p, q), point_seg(b, p, q))
+
+
+def _breaks(zone: FenceZone, start: Sequence[float], goal: Sequence[float], clearance_m: float) -> bool:
+    """Whether the straight leg start->goal enters the zone or its clearance (leaves it, for inclusion)."""
+    p, q = np.asarray(start[:2], float), np.asarray(goal[:2], float)
+    if zone.kind == "circle" and not zone.inclusion:
+        c = np.asarray(zone.center_m, float)
+        d = q - p
+        t = 0.0 if not d.any() else float(np.clip(np.dot(c - p, d) / np.dot(d, d), 0.0, 1.0))
+        return float(np.linalg.norm(p + t * d - c)) < zone.radius_m + clearance_m
+    verts = np.asarray(zone.vertices_m, float)
+    edges = zip(verts, np.roll(verts, -1, axis=0))
+    near_edge = min(_segment_distance(p, q, a, b) for a, b in edges) < clearance_m
+    if zone.inclusion:
+        return near_edge or not (point_in_polygon(verts, p) and point_in_polygon(verts, q))
+    return near_edge or point_in_polygon(verts, p) or point_in_polygon(verts, q)
+
+
+# ---------------------------------------------------------------- the messages
+
+def planned(summary: PlanSummary, uploaded: bool = True) -> Report:
+    pct = summary.length_change_pct
+    text = (f"{PREFIX}{summary.inserted} wp added, {summary.zones_avoided} zones avoided, "
+            f"{pct:+.0f}% length")
+    what = "uploaded and verified" if uploaded else "planned (dry run, not uploaded)"
+    log = (f"mission {what}: {summary.legs} legs, {summary.inserted} waypoints added "
+           f"({summary.position_items} position items now), {summary.zones_avoided} zones avoided, "
+           f"length {summary.original_length_m:.0f} m -> {summary.planned_length_m:.0f} m ({pct:+.1f}%)")
+    return Report(text, log, INFO)
+
+
+def unchanged(summary: PlanSummary) -> Report:
+    return Report(f"{PREFIX}mission clear of fence, unchanged",
+                  f"mission unchanged: all {summary.legs} legs clear the fence with its margin; nothing uploaded",
+                  INFO)
+
+
+def refused(reason: str, what: str = "mission") -> Report:
+    """Planning refused the input: nothing uploaded, the vehicle's mission untouched."""
+    return Report(f"{PREFIX}not planned: {reason}",
+                  f"{what} not planned, nothing uploaded, the vehicle's mission is untouched: {reason}. "
+                  "Fix it in the ground station and upload again; geoplan replans on the new upload.",
+                  WARNING)
+
+
+def restored(detail: str, backup: object) -> Report:
+    return Report(f"{PREFIX}upload failed, original mission restored",
+                  f"planned mission could not be verified on the vehicle ({detail}); the original mission is "
+                  f"back and verified (backup {backup})", WARNING)
+
+
+def upload_failed(detail: str, backup: object) -> Report:
+    return Report(f"{PREFIX}UPLOAD FAILED: mission unknown, check it",
+                  f"the vehicle's mission is unknown: {detail}. Check the mission in the ground station before "
+                  f"flying; the original is in {backup}", CRITICAL)
+
+
+def link_error(detail: str) -> Report:
+    return Report(f"{PREFIX}link error, will retry", f"MAVLink error: {detail}; retrying", WARNING)

@@ -1,0 +1,189 @@
+"""Upload a mission so the vehicle ends with a known plan: back up, upload, read back, retry, restore.
+
+ArduPilot writes an uploaded mission in place as the items arrive, and a
+MISSION_ACK error does not roll it back: a failed or interrupted upload
+leaves a mix of old and new items that nobody planned. So every mission
+upload, the service's and the integrator's `companion mission upload`
+alike, goes through `upload_verified`:
+
+1. download the vehicle's current mission (unless the caller has it) and
+   write it to a timestamped `.plan` in the backup folder, before anything
+   is sent;
+2. upload the new mission, download it again and compare item by item
+   (`plans_equal`: ArduPilot's home at seq 0 is not compared);
+3. on a transfer error or a difference, try again (`UploadConfig.attempts`);
+4. if it still is not there, upload the original and verify it the same way,
+   with a growing pause between attempts (`restore_attempts`,
+   `restore_backoff_s`) because the usual cause is a link that is down.
+
+The result says which of the three endings happened: `UPLOADED` (the new
+mission, verified), `RESTORED` (the original, verified) or `FAILED` (neither
+could be verified: the vehicle's mission is unknown; the backup file is the
+way back).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from enum import Enum
+from pathlib import Path
+from typing import Protocol
+
+from companion.config import UploadConfig
+from companion.geodesy import GeoPoint
+from companion.mavlink.heartbeat import Autopilot, Flavour
+from companion.mavlink.items import MissionItem
+from companion.mavlink.mission import Download, MissionError, MissionType, plans_equal
+from companion.plans import Plan, save_plan, with_home
+
+log = logging.getLogger("geoplan.upload")
+
+
+class UploadStatus(Enum):
+    UPLOADED = "uploaded"  # the new mission is on the vehicle, read back and equal
+    RESTORED = "restored"  # the new one could not be verified; the original is back, verified
+    FAILED = "failed"  # neither is verified: the vehicle's mission is unknown
+
+
+@dataclass(frozen=True)
+class UploadOutcome:
+    status: UploadStatus
+    backup_path: Path | None
+    attempts: int  # uploads of the new mission
+    restore_attempts: int  # uploads of the original
+    mission_id: int  # the vehicle's opaque id of what it now holds (0: none given or unknown)
+    detail: str  # why the new mission is not there ("" when uploaded)
+    stored: tuple[MissionItem, ...] = ()  # what the last read-back returned
+
+    @property
+    def ok(self) -> bool:
+        return self.status is UploadStatus.UPLOADED
+
+
+class MissionTransfer(Protocol):
+    """What `upload_verified` needs: companion.mavlink.mission.MissionClient has it."""
+
+    autopilot: Autopilot
+
+    async def download_with_id(self, mission_type: MissionType = ...) -> Download: ...
+
+    async def upload(self, items: list[MissionItem], mission_type: MissionType = ...) -> int: ...
+
+
+# ---------------------------------------------------------------- backup
+
+def backup_mission(items: list[MissionItem], backup_dir: str | Path, *, autopilot: Autopilot | None = None,
+                   home: GeoPoint | None = None, fence: list[MissionItem] | None = None,
+                   keep: int = 0, label: str = "mission") -> Path:
+    """Write the vehicle's mission (and fence, when given) to `backup_dir/label-<UTC time>.plan`.
+
+    ArduPilot's seq 0 is home and is written as the plan's home; for other
+    autopilots `home` is put in front. Keeps the `keep` newest backups (0: all).
+    """
+    folder = Path(backup_dir).expanduser()
+    folder.mkdir(parents=True, exist_ok=True)
+    ardupilot = autopilot is None or autopilot.flavour is Flavour.ARDUPILOT
+    mission = list(items)
+    if not ardupilot and home is not None:
+        mission = with_home(home, mission)
+    elif not mission and home is not None:
+        mission = with_home(home, [])
+    plan_home = home if home is not None else (
+        GeoPoint(mission[0].lat_deg, mission[0].lon_deg, mission[0].alt_m) if mission else None)
+    mission = [it.with_seq(i) for i, it in enumerate(mission)]
+    fence_items = [it.with_seq(i) for i, it in enumerate(fence or [])]
+    plan = Plan(home=plan_home, mission=mission, fence=fence_items,
+                firmware_type=autopilot.autopilot if autopilot else Plan.firmware_type,
+                vehicle_type=autopilot.vehicle_type if autopilot else Plan.vehicle_type)
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S.%fZ")
+    path = folder / f"{label}-{stamp}.plan"
+    n = 1
+    while path.exists():  # two backups in the same microsecond
+        path = folder / f"{label}-{stamp}-{n}.plan"
+        n += 1
+    save_plan(plan, path)
+    if keep > 0:
+        old = sorted(folder.glob(f"{label}-*.plan"))
+        for stale in old[:-keep]:
+            stale.unlink(missing_ok=True)
+    return path
+
+
+# ---------------------------------------------------------------- upload, verify, restore
+
+async def _upload_and_verify(client: MissionTransfer, items: list[MissionItem]) -> tuple[bool, int, list[MissionItem], str]:
+    """One upload and read-back: (equal, vehicle's id, what it holds, why not)."""
+    try:
+        await client.upload(items, MissionType.MISSION)
+    except MissionError as exc:
+        return False, 0, [], f"upload: {exc}"
+    try:
+        got = await client.download_with_id(MissionType.MISSION)
+    except MissionError as exc:
+        return False, 0, [], f"read-back: {exc}"
+    if plans_equal(items, got.items, MissionType.MISSION, client.autopilot):
+        return True, got.opaque_id, got.items, ""
+    return False, got.opaque_id, got.items, f"read-back differs ({_difference(items, got.items)})"
+
+
+def _difference(sent: list[MissionItem], stored: list[MissionItem]) -> str:
+    if len(sent) != len(stored):
+        return f"{len(stored)} items stored, {len(sent)} sent"
+    for a, b in zip(sent, stored):
+        if a.seq > 0 and not a.with_seq(b.seq).same_as(b):
+            return f"item {b.seq} differs"
+    return "items differ"
+
+
+async def upload_verified(
+    client: MissionTransfer,
+    items: list[MissionItem],
+    *,
+    backup_dir: str | Path,
+    original: list[MissionItem] | None = None,
+    home: GeoPoint | None = None,
+    fence: list[MissionItem] | None = None,
+    config: UploadConfig = UploadConfig(),
+    keep_backups: int = 0,
+) -> UploadOutcome:
+    """Put `items` on the vehicle so it ends with them or with its original mission, both verified.
+
+    `original` is the vehicle's mission as just downloaded (downloaded here
+    when None: if that fails nothing is sent and MissionError propagates,
+    since without a backup there is no way back). The backup is written
+    before the first item is sent.
+    """
+    renumbered = [it.with_seq(i) for i, it in enumerate(items)]
+    if original is None:
+        original = (await client.download_with_id(MissionType.MISSION)).items
+    backup = backup_mission(original, backup_dir, autopilot=client.autopilot, home=home, fence=fence,
+                            keep=keep_backups)
+    log.info("backed up the vehicle's mission (%d items) to %s", len(original), backup)
+
+    why = ""
+    attempts = 0
+    for attempts in range(1, config.attempts + 1):
+        ok, mission_id, stored, why = await _upload_and_verify(client, renumbered)
+        if ok:
+            log.info("uploaded %d items, read back and equal (attempt %d)", len(renumbered), attempts)
+            return UploadOutcome(UploadStatus.UPLOADED, backup, attempts, 0, mission_id, "", tuple(stored))
+        log.warning("upload attempt %d of %d not verified: %s", attempts, config.attempts, why)
+
+    delay = config.restore_backoff_s
+    restore_why = ""
+    for restores in range(1, config.restore_attempts + 1):
+        ok, mission_id, stored, restore_why = await _upload_and_verify(client, list(original))
+        if ok:
+            log.warning("restored the original mission (%d items) from %s, verified", len(original), backup)
+            return UploadOutcome(UploadStatus.RESTORED, backup, attempts, restores, mission_id, why, tuple(stored))
+        log.warning("restore attempt %d of %d not verified: %s", restores, config.restore_attempts, restore_why)
+        if restores < config.restore_attempts:
+            await asyncio.sleep(delay)
+            delay *= 2
+    log.error("the vehicle's mission is unknown: new mission not verified (%s), original not restored (%s); "
+              "upload the backup %s from the ground station", why, restore_why, backup)
+    return UploadOutcome(UploadStatus.FAILED, backup, attempts, config.restore_attempts, 0,
+                         f"{why}; restore: {restore_why}")
