@@ -1,0 +1,166 @@
+"""`plan(scene, method=...)`: one entry point and a registry of methods.
+
+A method is a function ``(scene, **options) -> PlanResult``. The built-in
+ones are ``subgoal`` (best-first search over the paper's sub-goal
+alternatives, then shortcut) and ``paper`` (the paper's greedy walk,
+Sec. 2.1 with the rules of Sec. 3). Baselines register themselves with
+`register_method` (``planner.baselines`` is imported on first use when present).
+
+>>> from planner.scene import Scene
+>>> scene = Scene.from_dict({"format": 1, "dim": 2, "bounds": {"min": [0, 0], "max": [10, 10]},
+...     "start": [1, 5], "goal": [9, 5], "obstacles": [{"type": "circle", "center": [5, 5], "radius": 1}]})
+>>> result = plan(scene)
+>>> result.status.value, round(result.length, 2)
+('ok', 8.25)
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from typing import Callable
+
+import numpy as np
+
+from . import subgoal_rules
+from .collision import CollisionWorld
+from .result import PlanResult, PlanStats, Status
+from .scene import Scene
+from .search import subgoal_search
+from .smooth import dedupe, shortcut
+
+Method = Callable[..., PlanResult]
+METHODS: dict[str, Method] = {}
+_OPTIONAL_MODULES = ("planner.baselines", "planner.ifds")
+_optional_loaded = False
+
+
+def register_method(name: str, fn: Method) -> None:
+    """Make `fn(scene, **options) -> PlanResult` available as plan(scene, method=name)."""
+    METHODS[name] = fn
+
+
+def methods() -> dict[str, Method]:
+    """Every registered method (built-ins and whatever optional modules registered)."""
+    global _optional_loaded
+    if not _optional_loaded:
+        _optional_loaded = True
+        for name in _OPTIONAL_MODULES:
+            try:
+                importlib.import_module(name)
+            except ModuleNotFoundError as exc:
+                if exc.name is None or not name.startswith(exc.name):
+                    raise
+    return dict(METHODS)
+
+
+def plan(scene: Scene, method: str = "subgoal", **options) -> PlanResult:
+    """Plan a path through `scene` with the named method."""
+    table = methods()
+    if method not in table:
+        raise ValueError(f"unknown method {method!r}; known: {', '.join(sorted(table))}")
+    return table[method](scene, **options)
+
+
+def margin_for(scene: Scene) -> float:
+    """Clearance plus a small epsilon, where sub-goals sit (keeps fcl's tolerance out of the way)."""
+    span = float(np.linalg.norm(scene.bounds.hi - scene.bounds.lo))
+    return scene.vehicle.clearance + max(1e-6, 1e-5 * span)
+
+
+def _start_goal_failure(scene: Scene, world: CollisionWorld, name: str, t0: float) -> PlanResult | None:
+    for label, p in (("start", scene.start), ("goal", scene.goal)):
+        if not world.point_free(p):
+            return PlanResult.failure(Status.UNREACHABLE, f"the {label} is within the clearance of an obstacle",
+                                      name, time.perf_counter() - t0)
+    return None
+
+
+def _finish(scene: Scene, world: CollisionWorld, path: np.ndarray, name: str, t0: float,
+            expansions: int, subgoals=()) -> PlanResult:
+    """Post-processing shared by the sub-goal methods, and the final certification."""
+    path = dedupe(path)
+    # Corner fixes for the vehicle's turning radii go here, one place for every method:
+    # when scene.vehicle.r1 > 0 or r2 > 0, `corners.make_flyable(scene, world, path)`
+    # will turn `path` into the flyable path (issue 3); until then the polyline is returned.
+    elapsed = time.perf_counter() - t0
+    stats = PlanStats(collision_checks=world.checks, expansions=expansions)
+    sub = tuple(tuple(float(x) for x in p) for p in subgoals)
+    if not world.path_free(path):
+        return PlanResult.from_path(path, name, elapsed, status=Status.INVALID,
+                                    reason="the path fails the collision check", stats=stats, subgoals=sub)
+    return PlanResult.from_path(path, name, elapsed, stats=stats, subgoals=sub)
+
+
+def plan_subgoal(scene: Scene, max_expansions: int = 50000, smooth: bool = True) -> PlanResult:
+    """Best-first search over sub-goal alternatives, then shortcutting."""
+    t0 = time.perf_counter()
+    world = CollisionWorld.from_scene(scene)
+    failed = _start_goal_failure(scene, world, "subgoal", t0)
+    if failed:
+        return failed
+    found = subgoal_search(world, scene.start_point, scene.goal_point, subgoal_rules.candidates,
+                           margin_for(scene), max_expansions=max_expansions)
+    if found.path is None:
+        return PlanResult.failure(Status.UNREACHABLE, found.reason, "subgoal", time.perf_counter() - t0,
+                                  stats=PlanStats(world.checks, found.expansions))
+    raw = found.path
+    path = shortcut(world, raw) if smooth else raw
+    return _finish(scene, world, path, "subgoal", t0, found.expansions, subgoals=raw[1:-1])
+
+
+def plan_paper(scene: Scene, max_steps: int = 2000) -> PlanResult:
+    """The paper's greedy walk: nearest blocking obstacle, its rule's sub-goal, repeat (Sec. 2.1)."""
+    t0 = time.perf_counter()
+    world = CollisionWorld.from_scene(scene)
+    failed = _start_goal_failure(scene, world, "paper", t0)
+    if failed:
+        return failed
+    margin = margin_for(scene)
+    path = [scene.start_point]
+    visited: set[tuple] = {tuple(np.round(scene.start_point, 7))}
+    steps = 0
+
+    def fail(reason: str) -> PlanResult:
+        return PlanResult.failure(Status.UNREACHABLE, reason, "paper", time.perf_counter() - t0,
+                                  stats=PlanStats(world.checks, steps),
+                                  subgoals=tuple(tuple(map(float, p)) for p in path[1:]))
+
+    def walk(target: np.ndarray, depth: int) -> str | None:
+        """Walk greedily from path[-1] to target; a reason string on failure."""
+        nonlocal steps
+        while True:
+            steps += 1
+            if steps > max_steps:
+                return f"no path after {max_steps} greedy steps"
+            cur = path[-1]
+            hit = world.first_hit(cur, target)
+            if hit is None:
+                if not world.in_bounds(target):
+                    return "a sub-goal lies outside the bounds"
+                path.append(target)
+                return None
+            obstacle = world.obstacles[hit.index]
+            sub = subgoal_rules.paper_subgoal(obstacle, cur, target, hit.point, margin)
+            if sub is None:
+                return f"no paper sub-goal for obstacle {hit.index} ({type(obstacle).__name__})"
+            for q in np.atleast_2d(sub):
+                key = tuple(np.round(q, 7))
+                if key in visited:
+                    return f"the greedy walk returns to a sub-goal at obstacle {hit.index}: it loops"
+                visited.add(key)
+                if depth > 20:
+                    return "sub-goals nest too deep"
+                reason = walk(np.asarray(q, float), depth + 1)
+                if reason:
+                    return reason
+
+    reason = walk(scene.goal_point, 0)
+    if reason:
+        return fail(reason)
+    arr = np.array(path)
+    return _finish(scene, world, arr, "paper", t0, steps, subgoals=arr[1:-1])
+
+
+register_method("subgoal", plan_subgoal)
+register_method("paper", plan_paper)

@@ -1,0 +1,128 @@
+"""Best-first search over sub-goal alternatives, the same in 2D and 3D.
+
+The paper's "list of tree" made into a real search tree. A node is a point
+the path has reached (start, sub-goals); an entry on the open list is a
+chain of points to visit from a node, ranked by
+``g(node) + chain length + |chain end - goal|`` (A* with the straight-line
+heuristic). Edges are checked lazily when an entry is popped: the first
+blocking obstacle of a segment (the collision world's `first_hit`) asks its
+shape's rule (`planner.subgoal_rules`) for the alternatives around it, each
+pushed as a new entry that then carries on to the point it was heading for.
+Every reached point is closed, so overlapping obstacles, U-shaped clusters
+and tangent start-goal lines cannot make the search loop; as the rules
+return sub-goals from a finite set per obstacle, an enclosed goal exhausts
+the open list and the search reports it.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+Array = np.ndarray
+CandidatesFn = Callable[[object, Array, Array, float], "list[Array]"]
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    path: Array | None  # (n, d) start -> goal, None when no path was found
+    expansions: int
+    reason: str = ""
+
+
+def _key(p: Array) -> tuple:
+    return tuple(round(float(x), 7) for x in p)
+
+
+def _dist(a: Array, b: Array) -> float:
+    return math.sqrt(sum((float(x) - float(y)) ** 2 for x, y in zip(a, b)))
+
+
+def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
+                   max_expansions: int = 50000) -> SearchResult:
+    """Shortest sequence of sub-goals from start to goal found best-first.
+
+    `world` is a `CollisionWorld` (first_hit, in_bounds, obstacles);
+    `candidates(obstacle, s, f, margin)` returns alternatives as points (d,)
+    or chains (k, d) visited in order.
+    """
+    start = np.asarray(start, float)
+    goal = np.asarray(goal, float)
+    goal_key = _key(goal)
+    points: list[Array] = [start]
+    parent: list[int] = [-1]
+    g: list[float] = [0.0]
+    closed: dict[tuple, int] = {_key(start): 0}
+    heap: list = []
+    counter = 0
+    asked: set = set()
+    expansions = 0
+
+    def push(node: int, chain: list[Array]) -> None:
+        nonlocal counter
+        cost = g[node]
+        prev = points[node]
+        for q in chain:
+            cost += _dist(prev, q)
+            prev = q
+        counter += 1
+        heapq.heappush(heap, (cost + _dist(prev, goal), counter, node, chain))
+
+    push(0, [goal])
+    while heap:
+        _, _, node, chain = heapq.heappop(heap)
+        cur = node
+        for pos, q in enumerate(chain):
+            k = _key(q)
+            if k in closed:
+                break
+            expansions += 1
+            if expansions > max_expansions:
+                return SearchResult(None, expansions, f"search budget of {max_expansions} expansions exhausted")
+            hit = world.first_hit(points[cur], q)
+            if hit is None:
+                points.append(q)
+                parent.append(cur)
+                g.append(g[cur] + _dist(points[cur], q))
+                cur = len(points) - 1
+                closed[k] = cur
+                if k == goal_key:
+                    return SearchResult(_backtrack(points, parent, cur), expansions)
+                if pos == len(chain) - 1:
+                    push(cur, [goal])
+                continue
+            ask = (cur, hit.index, k)
+            if ask in asked:
+                break
+            asked.add(ask)
+            rest = [] if k == goal_key else list(chain[pos:])
+            obstacle = world.obstacles[hit.index]
+            for alt in candidates(obstacle, points[cur], q, margin):
+                alt = np.asarray(alt, float)
+                alt_chain = [alt] if alt.ndim == 1 else list(alt)
+                inside = []
+                for p in alt_chain:
+                    if not world.in_bounds(p):
+                        break
+                    inside.append(p)
+                if not inside:
+                    continue
+                if len(inside) < len(alt_chain):
+                    push(cur, inside)
+                else:
+                    push(cur, inside + rest)
+            break
+    return SearchResult(None, expansions, "every sub-goal around the blocking obstacles was explored: "
+                                          "the goal is enclosed")
+
+
+def _backtrack(points: list[Array], parent: list[int], node: int) -> Array:
+    out = []
+    while node >= 0:
+        out.append(points[node])
+        node = parent[node]
+    return np.array(out[::-1])

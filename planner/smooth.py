@@ -1,0 +1,40 @@
+"""Tightening a found path: shortcuts over vertices the straight line can skip.
+
+A sub-goal path is already made of tangent points; what remains are
+vertices the search needed on the way but the final path does not (a sub-goal
+of an obstacle that a later segment passes anyway). Each pass drops a vertex
+when the segment joining its neighbours is free; passes repeat until none
+can be dropped.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+Array = np.ndarray
+
+
+def shortcut(world, path: Array, max_passes: int = 8) -> Array:
+    """Drop vertices whose neighbours see each other (clearance checked by `world`)."""
+    pts = [np.asarray(p, float) for p in path]
+    for _ in range(max_passes):
+        changed = False
+        i = 0
+        while i + 2 < len(pts):
+            if world.segment_free(pts[i], pts[i + 2]):
+                del pts[i + 1]
+                changed = True
+            else:
+                i += 1
+        if not changed:
+            break
+    return np.array(pts)
+
+
+def dedupe(path: Array, tol: float = 1e-9) -> Array:
+    """Remove consecutive repeated points."""
+    pts = [np.asarray(path[0], float)]
+    for p in path[1:]:
+        if np.linalg.norm(np.asarray(p, float) - pts[-1]) > tol:
+            pts.append(np.asarray(p, float))
+    return np.array(pts)
