@@ -262,6 +262,43 @@ class Ellipse(_Base):
         rot = rotation_z(np.radians(self.yaw))
         return fcl.Ellipsoid(a, b, max(a, b)), fcl.Transform(rot, np.array([*self.center, 0.0]))
 
+    def _scaled_span(self, a: Array, b: Array, scale: float) -> tuple[float, float] | None:
+        """Parameter interval of a -> b inside the ellipse with both axes times `scale`."""
+        la, lb = self.to_local(np.stack([a[:2], b[:2]]))
+        ea, eb = self.axes[0] * scale, self.axes[1] * scale
+        fx, fy = la[0] / ea, la[1] / eb
+        dx, dy = (lb[0] - la[0]) / ea, (lb[1] - la[1]) / eb
+        aa = dx * dx + dy * dy
+        bb = fx * dx + fy * dy
+        cc = fx * fx + fy * fy - 1.0
+        if aa <= 0.0:
+            return (0.0, 1.0) if cc <= 0.0 else None
+        disc = bb * bb - aa * cc
+        if disc < 0.0:
+            return None
+        r = math.sqrt(disc)
+        t0, t1 = (-bb - r) / aa, (-bb + r) / aa
+        t0, t1 = max(t0, 0.0), min(t1, 1.0)
+        return (t0, t1) if t0 <= t1 else None
+
+    def segment_entry(self, a: Array, b: Array, margin: float) -> float | None:
+        """First t in [0, 1] where a -> b comes within `margin` of the ellipse.
+
+        Exact for margin 0 (a quadratic in the ellipse's frame). With a margin
+        the grown ellipse is no ellipse: the entry is bracketed by the
+        ellipse scaled by 1 + margin / min(axes), which contains it, and found
+        by sampling inside that bracket.
+        """
+        if margin <= 0.0:
+            span = self._scaled_span(a, b, 1.0)
+            return None if span is None else span[0]
+        span = self._scaled_span(a, b, 1.0 + margin / min(self.axes))
+        if span is None:
+            return None
+        from .collision import entry_parameter  # the sampled refinement lives with the world
+
+        return entry_parameter(self, np.asarray(a, float)[:2], np.asarray(b, float)[:2], margin, span[0], span[1])
+
     def to_dict(self) -> dict:
         return {"type": self.kind, "center": list(self.center), "axes": list(self.axes), "yaw": self.yaw}
 
