@@ -117,9 +117,14 @@ def unchanged(summary: PlanSummary) -> Report:
 
 def refused(reason: str, what: str = "mission") -> Report:
     """Planning refused the input: nothing uploaded, the vehicle's mission untouched."""
+    if reason.startswith("limits:"):
+        hint = "Set the parameter on the vehicle or fix the value in the config's [limits] section."
+    elif reason.startswith("planner error"):
+        hint = "This is a geoplan bug: keep the backup and the log and report it."
+    else:
+        hint = "Fix it in the ground station and upload again; geoplan replans on the new upload."
     return Report(f"{PREFIX}not planned: {reason}",
-                  f"{what} not planned, nothing uploaded, the vehicle's mission is untouched: {reason}. "
-                  "Fix it in the ground station and upload again; geoplan replans on the new upload.",
+                  f"{what} not planned, nothing uploaded, the vehicle's mission is untouched: {reason}. {hint}",
                   WARNING)
 
 

@@ -165,11 +165,23 @@ def connect_config(config: ServiceConfig) -> ConnectConfig:
 async def read_vehicle(conn: Connection, timeout_s: float = 5.0) -> Snapshot:
     """Parameters, home, fence and mission (raises LinkError)."""
     params = {name: float(p.value) for name, p in (await conn.params.get_all()).items()}
-    home = await conn.telemetry.home(timeout_s=timeout_s)
     fence = await conn.mission.download_with_id(MissionType.FENCE)
     mission = await conn.mission.download_with_id(MissionType.MISSION)
-    return Snapshot(conn.autopilot, params, GeoPoint(home.lat_deg, home.lon_deg, home.alt_msl_m), fence.items,
-                    mission.items, mission.opaque_id, fence.opaque_id)
+    home = _ardupilot_home(conn.autopilot, mission.items)
+    if home is None:  # PX4, or ArduPilot before home is set: HOME_POSITION (streamed about 1 Hz, or requested)
+        h = await conn.telemetry.home(timeout_s=timeout_s)
+        home = GeoPoint(h.lat_deg, h.lon_deg, h.alt_msl_m)
+    return Snapshot(conn.autopilot, params, home, fence.items, mission.items, mission.opaque_id, fence.opaque_id)
+
+
+def _ardupilot_home(autopilot: Autopilot, mission: list[MissionItem]) -> GeoPoint | None:
+    """ArduPilot stores home as mission seq 0 (AMSL); (0, 0) there means home is not set yet."""
+    if autopilot.flavour is not Flavour.ARDUPILOT or not mission:
+        return None
+    h = mission[0]
+    if h.lat_deg == 0.0 and h.lon_deg == 0.0:
+        return None
+    return GeoPoint(h.lat_deg, h.lon_deg, h.alt_m)
 
 
 async def plan_count(conn: Connection, mission_type: MissionType, timeout_s: float = 1.5, retries: int = 2
