@@ -92,7 +92,8 @@ def _finish(scene: Scene, world: CollisionWorld, path: np.ndarray, name: str, t0
     return PlanResult.from_path(path, name, elapsed, stats=stats, subgoals=sub)
 
 
-def plan_subgoal(scene: Scene, max_expansions: int = 50000, smooth: bool = True) -> PlanResult:
+def plan_subgoal(scene: Scene, max_expansions: int = 20000, time_limit_s: float = 5.0,
+                 smooth: bool = True) -> PlanResult:
     """Best-first search over sub-goal alternatives, then shortcutting."""
     t0 = time.perf_counter()
     world = CollisionWorld.from_scene(scene)
@@ -100,7 +101,7 @@ def plan_subgoal(scene: Scene, max_expansions: int = 50000, smooth: bool = True)
     if failed:
         return failed
     found = subgoal_search(world, scene.start_point, scene.goal_point, subgoal_rules.candidates,
-                           margin_for(scene), max_expansions=max_expansions)
+                           margin_for(scene), max_expansions=max_expansions, time_limit_s=time_limit_s)
     if found.path is None:
         return PlanResult.failure(Status.UNREACHABLE, found.reason, "subgoal", time.perf_counter() - t0,
                                   stats=PlanStats(world.checks, found.expansions))

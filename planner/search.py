@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import time
 from dataclasses import dataclass
 from typing import Callable
 
@@ -43,13 +44,15 @@ def _dist(a: Array, b: Array) -> float:
 
 
 def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
-                   max_expansions: int = 50000) -> SearchResult:
+                   max_expansions: int = 20000, time_limit_s: float = 5.0) -> SearchResult:
     """Shortest sequence of sub-goals from start to goal found best-first.
 
     `world` is a `CollisionWorld` (first_hit, in_bounds, obstacles);
     `candidates(obstacle, s, f, margin)` returns alternatives as points (d,)
-    or chains (k, d) visited in order.
+    or chains (k, d) visited in order. `max_expansions` and `time_limit_s`
+    bound the work for rules whose sub-goals are not from a finite set.
     """
+    deadline = time.perf_counter() + time_limit_s
     start = np.asarray(start, float)
     goal = np.asarray(goal, float)
     goal_key = _key(goal)
@@ -81,8 +84,8 @@ def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
             if k in closed:
                 break
             expansions += 1
-            if expansions > max_expansions:
-                return SearchResult(None, expansions, f"search budget of {max_expansions} expansions exhausted")
+            if expansions > max_expansions or (expansions % 64 == 0 and time.perf_counter() > deadline):
+                return SearchResult(None, expansions, f"search budget exhausted after {expansions} expansions")
             hit = world.first_hit(points[cur], q)
             if hit is None:
                 points.append(q)

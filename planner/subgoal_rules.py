@@ -11,7 +11,9 @@ A rule answers two questions about one blocking obstacle, in any dimension:
     (`planner.search`) explores all of them best-first; a rule should return
     points from a finite set per obstacle (its vertices, or fixed points
     hugging a curve) so that an enclosed goal exhausts the search instead of
-    running it forever. Order does not matter; the list may be empty.
+    running it forever. Order does not matter; the list may be empty. An
+    element may also be a chain, shape (k, d): points visited in order, the
+    last one the sub-goal (the 2D rules return the way around a hull so).
 
 ``paper_subgoal(obstacle, s, f, hit_point, margin) -> ndarray | None``
     The paper's single greedy choice (Algorithm 3.1, Theorems 3.1/3.2,

@@ -1,0 +1,120 @@
+"""`planner plan|plot|check|bench|demo`: the command line.
+
+Exit codes: 0 ok (or a valid scene), 1 a plan that is not ok (unreachable,
+invalid, ...), 2 an invalid scene (message on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from .plan import methods, plan
+from .result import PlanResult
+from .scene import Scene, SceneError
+
+DATA = Path(__file__).resolve().parent / "data"
+
+
+def _load(path: str) -> Scene:
+    return Scene.load(path)
+
+
+def _summary(name: str, result: PlanResult) -> str:
+    if result.ok:
+        return (f"{name}: {result.status.value}, {len(result.path)} waypoints, length {result.length:.3f}, "
+                f"{result.time_s * 1e3:.2f} ms ({result.planner}, {result.stats.collision_checks} checks, "
+                f"{result.stats.expansions} expansions)")
+    return f"{name}: {result.status.value} ({result.planner}): {result.reason}"
+
+
+def _cmd_plan(args) -> int:
+    scene = _load(args.scene)
+    result = plan(scene, method=args.method)
+    if args.json:
+        print(json.dumps(result.to_json()))
+    else:
+        print(_summary(scene.name or Path(args.scene).stem, result))
+        for p in result.path:
+            print("  " + ", ".join(f"{x:.4f}" for x in p))
+    return 0 if result.ok else 1
+
+
+def _cmd_plot(args) -> int:
+    from .plot import plot_scene
+
+    scene = _load(args.scene)
+    result = plan(scene, method=args.method)
+    out = plot_scene(scene, result, args.out)
+    print(f"{_summary(scene.name or Path(args.scene).stem, result)} -> {out}")
+    return 0 if result.ok else 1
+
+
+def _cmd_check(args) -> int:
+    scene = _load(args.scene)
+    print(f"{args.scene}: valid {scene.dim}D scene, {len(scene.obstacles)} obstacles")
+    return 0
+
+
+def _cmd_demo(args) -> int:
+    from .plot import plot_scene
+
+    out_dir = Path(args.out)
+    code = 0
+    for name in ("fig9-rectangles", "fig8-circles"):
+        scene = Scene.load(DATA / f"{name}.json")
+        result = plan(scene, method=args.method)
+        png = plot_scene(scene, result, out_dir / f"{name}.png")
+        print(f"{_summary(name, result)} -> {png}")
+        code = max(code, 0 if result.ok else 1)
+    return code
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="planner", description="Geometric sub-goal path planner.")
+    sub = ap.add_subparsers(dest="command", required=True)
+    method_help = "planning method (default subgoal)"
+
+    p = sub.add_parser("plan", help="plan a path and print it")
+    p.add_argument("scene")
+    p.add_argument("--method", default="subgoal", help=method_help)
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=_cmd_plan)
+
+    p = sub.add_parser("plot", help="plan and write a PNG")
+    p.add_argument("scene")
+    p.add_argument("-o", "--out", required=True)
+    p.add_argument("--method", default="subgoal", help=method_help)
+    p.set_defaults(func=_cmd_plot)
+
+    p = sub.add_parser("check", help="validate a scene file")
+    p.add_argument("scene")
+    p.set_defaults(func=_cmd_check)
+
+    p = sub.add_parser("demo", help="plan the bundled fig9 and fig8 scenes and write PNGs")
+    p.add_argument("--out", default="demo-out")
+    p.add_argument("--method", default="subgoal", help=method_help)
+    p.set_defaults(func=_cmd_demo)
+
+    sub.add_parser("bench", help="benchmark methods on scenes (see planner bench --help)", add_help=False)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "bench":
+        from .bench import main as bench_main
+
+        return bench_main(argv[1:])
+    args = build_parser().parse_args(argv)
+    if getattr(args, "method", None) is not None and args.method not in methods():
+        print(f"planner: unknown method {args.method!r}; known: {', '.join(sorted(methods()))}", file=sys.stderr)
+        return 2
+    try:
+        return args.func(args)
+    except SceneError as exc:
+        print(f"planner: invalid scene: {exc}", file=sys.stderr)
+        return 2
