@@ -224,8 +224,10 @@ async def run_sim(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------- main
 
+from companion.cli_service import register_service_commands  # noqa: E402  run, plan-once, demo
+
 REGISTRARS: list[Callable[[argparse._SubParsersAction], None]] = [register_params, register_plan_commands,
-                                                                   register_sim]
+                                                                   register_sim, register_service_commands]
 
 
 def build_parser() -> argparse.ArgumentParser:

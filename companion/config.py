@@ -230,7 +230,7 @@ def validate(cfg: ServiceConfig) -> None:
 
 def add_config_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags shared by `companion run` and `companion plan-once`; each overrides the file."""
-    parser.add_argument("--config", "-c", metavar="FILE", help="TOML configuration file (docs/deploy.md)")
+    parser.add_argument("--config", metavar="FILE", help="TOML configuration file (docs/deploy.md)")
     parser.add_argument("--connect", metavar="URL",
                         help=f"autopilot connection, e.g. udpin:0.0.0.0:14550, /dev/ttyAMA0,921600 "
                              f"(default {DEFAULT_URL})")

@@ -100,8 +100,8 @@ def _breaks(zone: FenceZone, start: Sequence[float], goal: Sequence[float], clea
 
 def planned(summary: PlanSummary, uploaded: bool = True) -> Report:
     pct = summary.length_change_pct
-    text = (f"{PREFIX}{summary.inserted} wp added, {summary.zones_avoided} zones avoided, "
-            f"{pct:+.0f}% length")
+    pct_text = f"{pct:+.1f}%" if abs(pct) < 10 else f"{pct:+.0f}%"
+    text = f"{PREFIX}{summary.inserted} wp added, {summary.zones_avoided} zones avoided, {pct_text} length"
     what = "uploaded and verified" if uploaded else "planned (dry run, not uploaded)"
     log = (f"mission {what}: {summary.legs} legs, {summary.inserted} waypoints added "
            f"({summary.position_items} position items now), {summary.zones_avoided} zones avoided, "

@@ -70,7 +70,7 @@ def test_flags_override_the_file(tmp_path):
     f.write_text('[connection]\nurl = "udpin:0.0.0.0:14550"\n[planning]\nmargin_m = 8\n')
     parser = argparse.ArgumentParser()
     add_config_arguments(parser)
-    args = parser.parse_args(["-c", str(f), "--connect", "tcp:127.0.0.1:5760", "--r2", "40", "--backup-dir", "b"])
+    args = parser.parse_args(["--config", str(f), "--connect", "tcp:127.0.0.1:5760", "--r2", "40", "--backup-dir", "b"])
     cfg = config_from_args(args)
     assert cfg.connection.url == "tcp:127.0.0.1:5760"
     assert cfg.planning.margin_m == 8.0
