@@ -186,7 +186,9 @@ class MissionClient:
                 continue
             if msg.get_type() in wanted:
                 return msg
-            if msg.get_type() == "MISSION_ACK" and msg.type != mavlink.MAV_MISSION_ACCEPTED:
+            if msg.get_type() == "MISSION_ACK" and msg.type not in (mavlink.MAV_MISSION_ACCEPTED,
+                                                                   mavlink.MAV_MISSION_INVALID_SEQUENCE):
+                # INVALID_SEQUENCE is ArduPilot's answer to a repeated item: a late echo, never the end
                 raise MissionError(result_of_ack(msg.type), "refused by the vehicle", mission_type)
 
     # ---- upload ----

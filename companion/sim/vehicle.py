@@ -76,6 +76,7 @@ class SimVehicle:
         self._boot = time.monotonic()
         self._preload: dict[int, list[MissionItem]] = {}
         self._param_overrides: dict[str, float] = {}
+        self._peers: set[tuple[int, int]] = set()
 
     # ---- identity ----
 
@@ -215,7 +216,11 @@ class SimVehicle:
         return getattr(msg, "target_system", 0) in (0, self.config.system_id)
 
     def _on_message(self, msg: Message) -> None:
-        assert self.params is not None and self.missions is not None
+        assert self.params is not None and self.missions is not None and self.link is not None
+        sender = (msg.get_srcSystem(), msg.get_srcComponent())
+        if sender not in self._peers:  # answer a new peer at once rather than at the next 1 Hz beat
+            self._peers.add(sender)
+            self.link.send(self._heartbeat())
         self.params.handle(msg)
         self.missions.handle(msg)
         if msg.get_type() == "COMMAND_LONG" and self._target_ok(msg):

@@ -1,0 +1,268 @@
+"""Transfers over a bad link: loss, duplicates, reordering, silence, cancellation, odd request orders."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from companion.mavlink.connection import ConnectConfig
+from companion.mavlink.link import Link
+from companion.mavlink.mission import MissionClient, MissionError, MissionResult, MissionType, TransferConfig
+from companion.mavlink.heartbeat import Autopilot
+from companion.mavlink.params import ParamConfig
+from companion.sim import Faults, MissionServerConfig, SimConfig
+
+import plans_fixtures as pf
+from conftest import free_port
+
+LOSSY = ConnectConfig(heartbeat_timeout_s=5.0, transfer=TransferConfig(timeout_s=0.2, retries=5),
+                      params=ParamConfig(timeout_s=0.2, retries=5))
+BAD_LINK = dict(drop_in=0.2, drop_out=0.2, duplicate=0.1, reorder=0.1, reorder_delay_s=0.02)
+
+
+def _sim_config(seed: int, abandon_s: float = 3.0, **missions) -> SimConfig:
+    return SimConfig(seed=seed, missions=MissionServerConfig(rerequest_s=0.15, abandon_s=abandon_s, **missions))
+
+
+async def _attempt(coro) -> MissionError | None:
+    """None on success; the MissionError otherwise, which over a lossy link must be TIMEOUT."""
+    try:
+        await coro
+    except MissionError as exc:
+        assert exc.result is MissionResult.TIMEOUT, exc
+        return exc
+    return None
+
+
+async def test_50_item_mission_over_a_bad_link(start_sim, connect_to):
+    sim = await start_sim(_sim_config(1))
+    conn = await connect_to(sim, LOSSY)
+    sim.faults.__dict__.update(BAD_LINK)
+    items = pf.mission(sim.home, 50)
+    if await _attempt(conn.mission.upload(items)) is not None:
+        # ArduPilot writes a mission in place: a failed upload may leave a mix of old and new
+        # items. It is reported as TIMEOUT, never as success; `safe_upload` restores the old plan.
+        return
+    assert pf.same_items(items, sim.mission)
+    download = conn.mission.download()
+    got = await download
+    assert pf.same_items(items, got)
+
+
+async def test_fence_over_a_bad_link_is_replaced_whole_or_not_at_all(start_sim, connect_to):
+    sim = await start_sim(_sim_config(5, max_items={0: 700, 1: 100, 2: 20}))
+    old = pf.fence(sim.home)
+    sim.set_plan(MissionType.FENCE, old)
+    conn = await connect_to(sim, LOSSY)
+    new = (pf.fence(sim.home, shift_deg=0.0003) * 6)[:50]
+    new = [it.with_seq(i) for i, it in enumerate(new)]
+    sim.faults.__dict__.update(BAD_LINK)
+    failed = await _attempt(conn.mission.upload(new, MissionType.FENCE))
+    stored = sim.fence
+    if failed is None:
+        assert pf.same_items(new, stored)
+    else:
+        assert pf.same_items(old, stored) or pf.same_items(new, stored)
+    got: list = []
+
+    async def download():
+        got.extend(await conn.mission.download(MissionType.FENCE))
+
+    if await _attempt(download()) is None:
+        assert pf.same_items(stored, got)
+
+
+async def test_buffered_fence_keeps_the_old_one_when_the_upload_dies(start_sim, connect_to):
+    sim = await start_sim(_sim_config(6, abandon_s=1.0))
+    old = pf.fence(sim.home)
+    sim.set_plan(MissionType.FENCE, old)
+    conn = await connect_to(sim, ConnectConfig(transfer=TransferConfig(timeout_s=0.2, retries=2)))
+
+    def on_request(msg):
+        if msg.get_type() == "MISSION_REQUEST" and msg.seq == 4:
+            sim.faults.drop_in = 1.0
+
+    conn.link.add_listener(on_request)
+    with pytest.raises(MissionError):
+        await conn.mission.upload(pf.fence(sim.home, shift_deg=0.001), MissionType.FENCE)
+    assert pf.same_items(old, sim.fence)
+
+
+async def test_in_place_mission_is_a_mix_after_a_failed_upload(start_sim, connect_to):
+    """ArduPilot's habit, simulated: the first items are new, the rest still old."""
+    sim = await start_sim(_sim_config(6, abandon_s=1.0))
+    old = pf.mission(sim.home, 12, alt_m=30.0)
+    sim.set_plan(MissionType.MISSION, old)
+    conn = await connect_to(sim, ConnectConfig(transfer=TransferConfig(timeout_s=0.2, retries=2)))
+
+    def on_request(msg):
+        if msg.get_type() == "MISSION_REQUEST" and msg.seq == 5:
+            sim.faults.drop_in = 1.0
+
+    conn.link.add_listener(on_request)
+    new = pf.mission(sim.home, 12, alt_m=80.0)
+    with pytest.raises(MissionError):
+        await conn.mission.upload(new)
+    stored = sim.mission
+    assert pf.same_items(new[:5], stored[:5], skip_home=True)
+    assert pf.same_items(old[5:], stored[5:])
+
+
+async def test_all_or_nothing_mission_option(start_sim, connect_to):
+    sim = await start_sim(_sim_config(6, abandon_s=1.0, mission_in_place=False))
+    old = pf.mission(sim.home, 12, alt_m=30.0)
+    sim.set_plan(MissionType.MISSION, old)
+    conn = await connect_to(sim, ConnectConfig(transfer=TransferConfig(timeout_s=0.2, retries=2)))
+
+    def on_request(msg):
+        if msg.get_type() == "MISSION_REQUEST" and msg.seq == 5:
+            sim.faults.drop_in = 1.0
+
+    conn.link.add_listener(on_request)
+    with pytest.raises(MissionError):
+        await conn.mission.upload(pf.mission(sim.home, 12, alt_m=80.0))
+    assert pf.same_items(old, sim.mission)
+
+
+async def test_silent_link_mid_upload_times_out_in_the_configured_time(start_sim, connect_to):
+    sim = await start_sim(_sim_config(7))
+    config = ConnectConfig(transfer=TransferConfig(timeout_s=0.2, retries=5, verify_lost_ack=False))
+    conn = await connect_to(sim, config)
+    started = {}
+
+    def on_request(msg):
+        if msg.get_type() == "MISSION_REQUEST" and msg.seq == 10 and "t" not in started:
+            started["t"] = time.monotonic()
+            sim.faults.go_silent(30.0)
+
+    remove = sim.link.add_listener(lambda m: None)
+    conn.link.add_listener(on_request)
+    t0 = time.monotonic()
+    with pytest.raises(MissionError) as err:
+        await conn.mission.upload(pf.mission(sim.home, 50))
+    elapsed = time.monotonic() - started["t"]
+    assert err.value.result is MissionResult.TIMEOUT
+    assert 1.0 <= elapsed < 1.2 + 2.0  # (retries + 1) * timeout_s, with generous slack
+    assert time.monotonic() - t0 < 10
+    remove()
+
+
+async def test_silent_link_mid_download_times_out(start_sim, connect_to):
+    sim = await start_sim(_sim_config(8))
+    sim.set_plan(MissionType.MISSION, pf.mission(sim.home, 50))
+    conn = await connect_to(sim, ConnectConfig(transfer=TransferConfig(timeout_s=0.2, retries=5)))
+
+    def on_item(msg):
+        if msg.get_type() == "MISSION_ITEM_INT" and msg.seq == 20:
+            sim.faults.go_silent(30.0)
+
+    conn.link.add_listener(on_item)
+    t0 = time.monotonic()
+    with pytest.raises(MissionError) as err:
+        await conn.mission.download()
+    assert err.value.result is MissionResult.TIMEOUT
+    assert time.monotonic() - t0 < 5.0
+
+
+async def test_cancelled_upload_leaves_nothing_running(start_sim, connect_to):
+    sim = await start_sim(_sim_config(9))
+    conn = await connect_to(sim)
+    sim.faults.go_silent(0.4)  # let the count reach nobody, then cancel mid-retry
+    before = set(asyncio.all_tasks())
+    task = asyncio.create_task(conn.mission.upload(pf.mission(sim.home, 20)))
+    await asyncio.sleep(0.2)
+    task.cancel()
+    with pytest.raises(asyncio.CancelledError):
+        await task
+    assert set(asyncio.all_tasks()) - before == set()
+    assert not conn.link._subscriptions - {s for s in conn.link._subscriptions if s.types == frozenset()}
+    await asyncio.sleep(0.5)
+    # the link works again and a new transfer goes through
+    items = pf.mission(sim.home, 6)
+    await conn.mission.upload(items)
+    assert pf.same_items(items, sim.mission)
+
+
+async def test_vehicle_cancel_is_reported(start_sim, connect_to):
+    sim = await start_sim(_sim_config(10))
+    conn = await connect_to(sim, ConnectConfig(transfer=TransferConfig(timeout_s=2.0, retries=5)))
+    sim.faults.drop_in = 1.0  # the vehicle hears nothing after the count... so count must pass first
+
+    def drop_after_count(msg):
+        pass
+
+    sim.faults.drop_in = 0.0
+    sim.config.missions.abandon_s = 0.5
+
+    def on_request(msg):
+        if msg.get_type() == "MISSION_REQUEST" and msg.seq == 3:
+            sim.faults.drop_in = 1.0
+
+    conn.link.add_listener(on_request)
+    with pytest.raises(MissionError) as err:
+        await conn.mission.upload(pf.mission(sim.home, 10))
+    assert err.value.result is MissionResult.CANCELLED
+    assert ("upload_abandoned", 0, 3) in sim.missions.events
+
+
+async def test_out_of_order_and_duplicate_requests_are_answered(udp_port):
+    """A hand-driven vehicle asks for items out of order, twice, and in legacy and INT form."""
+    vehicle = await Link.connect(f"udpin:127.0.0.1:{udp_port}", system_id=1, component_id=1)
+    client_link = await Link.connect(f"udpout:127.0.0.1:{udp_port}")
+    try:
+        client = MissionClient(client_link, Autopilot(1, 1, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                                                      mavlink.MAV_TYPE_QUADROTOR), TransferConfig(timeout_s=1.0))
+        home = pf.SimConfig().home if hasattr(pf, "SimConfig") else None
+        from companion.sim import DEFAULT_HOME
+        items = pf.fence(DEFAULT_HOME)[:5]
+        got: dict[int, object] = {}
+        with vehicle.subscribe("MISSION_COUNT", "MISSION_ITEM_INT") as sub:
+            upload = asyncio.create_task(client.upload(items, MissionType.FENCE))
+            count = await sub.get(2.0)
+            assert count.count == 5 and count.mission_type == MissionType.FENCE
+            for seq, legacy in [(2, False), (0, True), (0, False), (4, True), (1, False), (3, True), (2, True)]:
+                encode = vehicle.mav.mission_request_encode if legacy else vehicle.mav.mission_request_int_encode
+                vehicle.send(encode(1, 191, seq, MissionType.FENCE))
+                msg = await sub.get(2.0)
+                assert msg.get_type() == "MISSION_ITEM_INT" and msg.seq == seq
+                got[seq] = msg
+            # a stray INVALID_SEQUENCE ack (ArduPilot's answer to a repeat) does not end the upload
+            vehicle.send(vehicle.mav.mission_ack_encode(1, 191, mavlink.MAV_MISSION_INVALID_SEQUENCE, 1))
+            await asyncio.sleep(0.1)
+            assert not upload.done()
+            vehicle.send(vehicle.mav.mission_ack_encode(1, 191, mavlink.MAV_MISSION_ACCEPTED, 1))
+            await asyncio.wait_for(upload, 2.0)
+        from companion.mavlink.items import MissionItem
+        assert all(MissionItem.from_msg(got[i]).same_as(items[i]) for i in range(5))
+    finally:
+        await client_link.close()
+        await vehicle.close()
+
+
+async def test_nack_maps_to_result(udp_port):
+    vehicle = await Link.connect(f"udpin:127.0.0.1:{udp_port}", system_id=1, component_id=1)
+    client_link = await Link.connect(f"udpout:127.0.0.1:{udp_port}")
+    try:
+        client = MissionClient(client_link, Autopilot(1, 1, 3, 2), TransferConfig(timeout_s=1.0))
+        with vehicle.subscribe("MISSION_COUNT") as sub:
+            for code, result in [(mavlink.MAV_MISSION_DENIED, MissionResult.DENIED),
+                                 (mavlink.MAV_MISSION_INVALID_PARAM3, MissionResult.INVALID_PARAM),
+                                 (mavlink.MAV_MISSION_UNSUPPORTED_FRAME, MissionResult.UNSUPPORTED_FRAME)]:
+                upload = asyncio.create_task(client.upload(pf.rally(pf.DEFAULT_HOME if hasattr(pf, "DEFAULT_HOME")
+                                                                    else _home()), MissionType.RALLY))
+                await sub.get(2.0)
+                vehicle.send(vehicle.mav.mission_ack_encode(1, 191, code, MissionType.RALLY))
+                with pytest.raises(MissionError) as err:
+                    await asyncio.wait_for(upload, 2.0)
+                assert err.value.result is result
+    finally:
+        await client_link.close()
+        await vehicle.close()
+
+
+def _home():
+    from companion.sim import DEFAULT_HOME
+    return DEFAULT_HOME
