@@ -172,6 +172,15 @@ async def upload_verified(
             return UploadOutcome(UploadStatus.UPLOADED, backup, attempts, 0, mission_id, "", tuple(stored))
         log.warning("upload attempt %d of %d not verified: %s", attempts, config.attempts, why)
 
+    # A refusal before the first item (NO_SPACE, DENIED at MISSION_COUNT) leaves the original in place.
+    try:
+        held = await client.download_with_id(MissionType.MISSION)
+        if plans_equal(original, held.items, MissionType.MISSION, client.autopilot):
+            log.warning("new mission not uploaded (%s); the original is still on the vehicle, verified", why)
+            return UploadOutcome(UploadStatus.RESTORED, backup, attempts, 0, held.opaque_id, why, tuple(held.items))
+    except MissionError as exc:
+        log.warning("read-back before restoring failed: %s", exc)
+
     delay = config.restore_backoff_s
     restore_why = ""
     for restores in range(1, config.restore_attempts + 1):

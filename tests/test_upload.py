@@ -74,7 +74,7 @@ async def test_restores_the_original_when_the_new_one_never_gets_there(tmp_path)
 
 async def test_failed_when_nothing_can_be_verified(tmp_path):
     old, new = mission(5, 50.0), mission(8, 80.0)
-    v = InPlaceVehicle(list(old), fail_uploads=[1] * 10)
+    v = InPlaceVehicle(list(old), fail_uploads=[3] * 10)
     out = await upload_verified(v, new, backup_dir=tmp_path, config=FAST)
     assert out.status is UploadStatus.FAILED and out.backup_path.exists()
 
@@ -83,3 +83,10 @@ def test_backups_are_pruned_to_keep(tmp_path):
     for _ in range(5):
         backup_mission(mission(3, 10.0), tmp_path, autopilot=AP, keep=3)
     assert len(list(tmp_path.glob("mission-*.plan"))) == 3
+
+
+async def test_refused_before_any_item_leaves_the_original(tmp_path):
+    old, new = mission(5, 50.0), mission(8, 80.0)
+    v = InPlaceVehicle(list(old), fail_uploads=[0, 0])  # refused at MISSION_COUNT (NO_SPACE, say)
+    out = await upload_verified(v, new, backup_dir=tmp_path, config=FAST)
+    assert out.status is UploadStatus.RESTORED and out.restore_attempts == 0

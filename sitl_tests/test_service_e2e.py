@@ -1,0 +1,120 @@
+"""End to end on loopback: MAVSDK uploads fence and mission, the service plans and uploads, MAVSDK downloads.
+
+The result is checked with shapely, not the planner's geometry: every
+segment between consecutive position items keeps the margin from every
+exclusion zone and stays inside the inclusion fence by the margin, every
+non-position item survived in order, the corners at planned waypoints are
+flyable with R1, and the simulated vehicle's flown track never enters a zone.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from shapely.geometry import LineString, Point
+from shapely.geometry import Polygon as ShapelyPolygon
+
+from companion.geodesy import horizontal_to_enu, to_enu
+from companion.service import PassStatus, plan_once
+from companion.sim import SimConfig, SimVehicle
+from service_fixtures import (demo_plan, fast_config, free_udp_port, ground_station_for, polyline_enu,  # noqa: F401
+                              turn_angle_deg)
+
+TOL_M = 0.05  # float32 altitudes and the 1e-7 degree grid of MISSION_ITEM_INT
+
+
+def zones_enu(fence, home):
+    """(exclusion shapes, inclusion polygons) in ENU metres, from the fence items alone."""
+    excl, incl = [], []
+    i = 0
+    while i < len(fence):
+        it = fence[i]
+        if it.command in (5001, 5002):
+            n = int(it.params[0])
+            run = fence[i:i + n]
+            e, nn = horizontal_to_enu([v.lat_deg for v in run], [v.lon_deg for v in run], home)
+            poly = ShapelyPolygon(list(zip(e, nn)))
+            (incl if it.command == 5001 else excl).append(poly)
+            i += n
+            continue
+        if it.command == 5004:
+            e, nn = horizontal_to_enu(it.lat_deg, it.lon_deg, home)
+            excl.append(Point(float(e), float(nn)).buffer(it.params[0], quad_segs=256))
+        i += 1
+    return excl, incl
+
+
+@pytest.mark.parametrize("profile", ["plane", "copter"])
+async def test_planned_mission_keeps_the_margin_and_flies_clear(profile, tmp_path, ground_station_for):
+    plan = demo_plan()
+    sim = SimVehicle(SimConfig(profile=profile, home=plan.home))
+    sim.set_param("FENCE_TYPE", 5)  # alt max + polygons: the bundled inclusion polygon is the boundary
+    await sim.start(f"udpin:127.0.0.1:{free_udp_port()}")
+    try:
+        gs = await ground_station_for(sim)
+        await gs.upload_fence(plan.fence)
+        await gs.upload_mission(plan.mission)
+        cfg = fast_config(f"udpout:127.0.0.1:{sim.address[1]}", tmp_path / "backups")
+        if profile == "plane":  # the simulated plane has no TECS_VERT_ACC; ArduPlane's default is 7 m/s^2
+            cfg = replace(cfg, limits=replace(cfg.limits, r2_m=22.0 ** 2 / 7.0))
+        result = await plan_once(cfg)
+        assert result.status is PassStatus.UPLOADED, result.report.log
+        assert result.upload.backup_path.exists()
+        got = await gs.download_mission()
+        track = sim.fly_now()
+    finally:
+        await sim.stop()
+
+    home = plan.home
+    margin = result.planned.world.clearance_m
+    assert margin == 5.0
+    r1 = result.planned.limits.r1_m
+    excl, incl = zones_enu(plan.fence, home)
+    assert len(excl) == 5 and len(incl) == 1
+
+    # Every segment between consecutive position items keeps the margin.
+    points = polyline_enu(got, home)
+    for (sa, a), (sb, b) in zip(points, points[1:]):
+        seg = LineString([a[:2], b[:2]]) if math.dist(a[:2], b[:2]) > 1e-6 else Point(a[:2])
+        for k, zone in enumerate(excl):
+            assert seg.distance(zone) >= margin - TOL_M, f"segment seq {sa}->{sb} within {margin} m of zone {k}"
+        for zone in incl:
+            assert zone.contains(seg) and zone.exterior.distance(seg) >= margin - TOL_M, \
+                f"segment seq {sa}->{sb} leaves the inclusion fence's margin"
+
+    # Every non-position item survived, in order.
+    def non_position(items):
+        return [(it.command, it.params) for it in items[1:] if not it.is_position]
+    assert non_position(got) == non_position(plan.mission)
+    originals = [(round(it.lat_deg, 6), round(it.lon_deg, 6), it.command) for it in plan.mission[1:] if it.is_position]
+    kept = [(round(it.lat_deg, 6), round(it.lon_deg, 6), it.command) for it in got[1:] if it.is_position]
+    it_kept = iter(kept)
+    assert all(any(o == k for k in it_kept) for o in originals), "an original position item is missing or reordered"
+
+    # Corners at planned waypoints: the turn's arc of radius R1 fits in half of each neighbouring segment.
+    planned_seqs = {it.seq for it in got[1:] if it.is_position and
+                    (round(it.lat_deg, 6), round(it.lon_deg, 6), it.command) not in set(originals)}
+    for (s0, a), (s1, b), (s2, c) in zip(points, points[1:], points[2:]):
+        if s1 not in planned_seqs:
+            continue
+        theta = math.radians(turn_angle_deg(a, b, c))
+        need = r1 * math.tan(theta / 2)
+        room = min(math.dist(a[:2], b[:2]), math.dist(b[:2], c[:2])) / 2
+        assert need <= room + TOL_M, f"corner at planned seq {s1}: turn {math.degrees(theta):.0f} deg needs " \
+                                     f"{need:.0f} m of straight, has {room:.0f} m (R1 {r1:.0f} m)"
+
+    # The simulated vehicle flies it and its track never enters a zone.
+    if profile == "plane" and importlib.util.find_spec("planner.corners") is None:
+        pytest.xfail("the planner has no R1 corner fixes yet (planner.corners): the simulated plane, which turns "
+                     "at WP_RADIUS 90 m before each waypoint, cuts the corners of the uncorrected path")
+    lla = np.array([(p.lat_deg, p.lon_deg, p.alt_m) for p in track])
+    xy = to_enu(lla, home)[:, :2]
+    assert len(xy) > 100
+    for k, zone in enumerate(excl):
+        entered = [i for i, p in enumerate(xy) if zone.contains(Point(p))]
+        assert not entered, f"track enters zone {k} at point {entered[0]}"
+    assert all(incl[0].contains(Point(p)) for p in xy)
