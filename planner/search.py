@@ -82,6 +82,8 @@ def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
         for pos, q in enumerate(chain):
             k = _key(q)
             if k in closed:
+                if cur != node:
+                    push(cur, [goal])
                 break
             expansions += 1
             if expansions > max_expansions or (expansions % 64 == 0 and time.perf_counter() > deadline):
@@ -98,6 +100,8 @@ def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
                 if pos == len(chain) - 1:
                     push(cur, [goal])
                 continue
+            if cur != node:  # the chain stops short: its last reached point may still see the goal
+                push(cur, [goal])
             ask = (cur, hit.index, k)
             if ask in asked:
                 break

@@ -80,6 +80,9 @@ def _hull_cached(obstacle, margin: float, curve_normals: int, split_corners: boo
     else:
         normals = _polygon_normals(obstacle.vertices, split_corners)
     hull = _hull_from_support(normals, _support(obstacle, normals) + margin)
+    # Corner normals at margin 0 give repeated vertices: keep one of each.
+    keep = np.linalg.norm(hull - np.roll(hull, 1, axis=0), axis=1) > 1e-12 * (1.0 + np.abs(hull).max())
+    hull = np.ascontiguousarray(hull[keep])
     hull.setflags(write=False)
     return hull
 

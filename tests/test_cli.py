@@ -1,0 +1,69 @@
+"""The command line through main(argv): exit codes, JSON fields, PNGs, bench table."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from planner.bench import BenchRow, format_table, run
+from planner.cli import main
+
+DATA = Path(__file__).resolve().parents[1] / "planner" / "data"
+FIG9 = DATA / "fig9-rectangles.json"
+
+
+def _write(tmp_path, obstacles, name="s.json", goal=(25, 25)):
+    f = tmp_path / name
+    f.write_text(json.dumps({"format": 1, "dim": 2, "bounds": {"min": [0, 0], "max": [50, 50]},
+                             "start": [1, 1], "goal": list(goal), "obstacles": obstacles}))
+    return f
+
+
+def test_plan_json_ok(capsys):
+    assert main(["plan", str(FIG9), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "ok" and out["planner"] == "subgoal"
+    assert out["path"][0] == [1.0, 1.0] and out["path"][-1] == [90.0, 90.0]
+    assert out["length"] > 0 and out["time_ms"] >= 0
+
+
+def test_plan_paper_human_summary(capsys):
+    assert main(["plan", str(FIG9), "--method", "paper"]) == 0
+    assert "length" in capsys.readouterr().out
+
+
+def test_unreachable_exits_1(tmp_path, capsys):
+    ring = [{"type": "circle", "center": [25 + 6 * math.cos(a), 25 + 6 * math.sin(a)], "radius": 2.5}
+            for a in [2 * math.pi * i / 12 for i in range(12)]]
+    assert main(["plan", str(_write(tmp_path, ring)), "--json"]) == 1
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "unreachable" and out["reason"]
+
+
+def test_invalid_scene_exits_2(tmp_path, capsys):
+    bad = _write(tmp_path, [{"type": "circle", "center": [5, 5], "radius": -1}])
+    assert main(["plan", str(bad)]) == 2
+    assert "radius" in capsys.readouterr().err
+    assert main(["check", str(bad)]) == 2
+    assert main(["check", str(FIG9)]) == 0
+
+
+def test_plot_and_demo_write_pngs(tmp_path):
+    out = tmp_path / "fig9.png"
+    assert main(["plot", str(FIG9), "-o", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["demo", "--out", str(tmp_path / "demo")]) == 0
+    assert (tmp_path / "demo" / "fig8-circles.png").is_file()
+
+
+def test_bench_rows_and_table(tmp_path, capsys):
+    rows = run([FIG9, DATA / "fig8-circles.json"], methods=("paper", "subgoal"), repeat=1)
+    assert len(rows) == 4 and all(isinstance(r, BenchRow) for r in rows)
+    sub = [r for r in rows if r.method == "subgoal"]
+    assert all(r.status == "ok" and r.valid and r.ratio <= 1.01 for r in sub)
+    table = format_table(rows)
+    assert table.splitlines()[0].startswith("| scene |") and "fig9-rectangles" in table
+    out = tmp_path / "bench.md"
+    assert main(["bench", str(FIG9), "--repeat", "1", "--out", str(out)]) == 0
+    assert "subgoal" in out.read_text()
