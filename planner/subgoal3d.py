@@ -36,7 +36,7 @@ Array = np.ndarray
 _STEP = math.radians(15.0)  # angular step of the circumscribed polygon on curved detours
 _PAD = 1.0 + 1e-6  # relative extra growth so points sit strictly outside
 _EPS = 1e-9
-_SLIDE_STEPS = 64  # sub-goals slide along an edge on a 1/64 grid: a finite set per edge
+_SLIDE_STEPS = 16  # sub-goals slide along an edge on a 1/16 grid: a finite set per edge
 
 
 # ---------------------------------------------------------------- small geometry
@@ -202,7 +202,7 @@ def first_face(normals: Array, offsets: Array, s: Array, f: Array) -> tuple[int,
                 t_in, face, best_den = max(t, t_in), k, abs(den)
         else:
             t_out = min(t_out, t)
-    if t_in > t_out or face < 0:
+    if t_out - t_in <= 1e-9 or face < 0:  # missed, or only touched
         return None
     return face, t_in
 
@@ -230,10 +230,11 @@ def paper_extruded(obstacle, s: Array, f: Array, hit_point: Array, margin: float
         face, t = hit
         p = cur + t * (f - cur)
         feet = [_foot_point(p, a, b) for a, b in edges[face]]
-        feet = [q for q in feet if np.linalg.norm(q - cur) > 1e-9] or feet
-        a = min(feet, key=lambda q: float(np.linalg.norm(q - p)))
-        if chain and np.linalg.norm(a - chain[-1]) < 1e-9:
+        seen = [cur, *chain]
+        feet = [q for q in feet if all(np.linalg.norm(q - v) > 1e-9 for v in seen)]
+        if not feet:
             break
+        a = min(feet, key=lambda q: float(np.linalg.norm(q - p)))
         chain.append(a)
         cur = a
     if not chain:
@@ -242,163 +243,195 @@ def paper_extruded(obstacle, s: Array, f: Array, hit_point: Array, margin: float
 
 
 # ---------------------------------------------------------------- curved detours in a plane
+#
+# A curved detour is walked on the polygon circumscribed about the cut circle,
+# one vertex per search step. The vertices sit at fixed angles from the
+# direction centre -> F, and the cutting plane is fixed by F, the obstacle and
+# a direction k (it is the plane through S, F and k): a step to a vertex stays
+# in the same plane, so a whole wrap uses one finite set of points.
 
 
-def _circle_detour(s2: Array, f2: Array, rho: float, side: int) -> list[Array] | None:
-    """The circumscribed-polygon detour of the circle |x| = rho from s2 to f2 on one side.
+def _circle_vertex(s2: Array, rho: float, side: int) -> Array | None:
+    """The circumscribed-polygon vertex S sees next when passing a circle |x| = rho on one side.
 
-    side +1 passes with the centre on the left of travel (CCW about it), -1 on
-    the right. Returns the points after s2 (without f2): either the single
-    intersection of the two tangents, when the wrap is short, or the first
-    vertex of the circumscribed polygon past the tangent point from s2.
+    Plane coordinates have F on the +x axis; side +1 walks counter-clockwise.
+    The vertex chosen lies within half a step of the tangent point from S, so
+    S -> vertex stays outside the circle.
     """
-    ds, df = float(np.linalg.norm(s2)), float(np.linalg.norm(f2))
-    if ds <= rho * (1 + 1e-9) or df <= rho * (1 + 1e-9):
+    ds = float(np.linalg.norm(s2))
+    if ds <= rho * (1 + 1e-9):
         return None
-    a_s = math.atan2(s2[1], s2[0])
-    a_f = math.atan2(f2[1], f2[0])
-    # Tangent point from s on the chosen side: angle a_s + side*acos(rho/ds) when walking CCW (side +1).
-    t_s = a_s + side * math.acos(rho / ds)
-    t_f = a_f - side * math.acos(rho / df)
-    wrap = ((t_f - t_s) * side) % (2 * math.pi)
-    if wrap > 2 * math.pi - 1e-9:
-        wrap = 0.0
-    if wrap <= _STEP:
-        mid = t_s + side * wrap / 2
-        r = rho / math.cos(wrap / 2)
-        return [np.array([r * math.cos(mid), r * math.sin(mid)])]
-    mid = t_s + side * _STEP / 2
+    t_s = side * (math.atan2(s2[1], s2[0]) + side * math.acos(rho / ds))
+    k = math.floor(t_s / _STEP + 0.5 + 1e-6)
+    theta = side * k * _STEP
     r = rho / math.cos(_STEP / 2)
-    return [np.array([r * math.cos(mid), r * math.sin(mid)])]
+    return np.array([r * math.cos(theta), r * math.sin(theta)])
 
 
-def _plane_basis(origin: Array, s: Array, f: Array, normal: Array) -> tuple[Array, Array]:
-    n = normal / np.linalg.norm(normal)
-    e1 = s - origin
-    e1 = e1 - (e1 @ n) * n
+def _plane_walk(s: Array, f: Array, c: Array, rho: float, k: Array) -> list[tuple[Array, Array, Array, Array, float]]:
+    """The cut of the ball (c, rho) by the plane through S, F and direction k: (o, e1, e2, s2, r)."""
+    n = np.cross(s - f, k)
+    nn = float(np.linalg.norm(n))
+    if nn < 1e-9:
+        return []
+    n /= nn
+    off = float((c - f) @ n)
+    if abs(off) >= rho:
+        return []
+    o = c - off * n
+    r = math.sqrt(rho * rho - off * off)
+    e1 = f - o
     if np.linalg.norm(e1) < 1e-12:
-        e1 = np.cross(n, [0.0, 0.0, 1.0]) if abs(n[2]) < 0.9 else np.cross(n, [1.0, 0.0, 0.0])
-    e1 = e1 / np.linalg.norm(e1)
-    return e1, np.cross(n, e1)
+        return []
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    s2 = np.array([(s - o) @ e1, (s - o) @ e2])
+    return [(o, e1, e2, s2, r)]
 
 
-def _normals_through(s: Array, f: Array, center: Array, count: int) -> list[Array]:
-    """Normals of planes through S and F: the one through `center`, then `count` evenly turned about SF."""
-    d = f - s
-    d = d / max(np.linalg.norm(d), 1e-12)
+def _ball_candidates(s: Array, f: Array, c: Array, rho: float, ks: list[Array]) -> list[tuple[float, Array]]:
+    """(estimated wrap length, first vertex) per cutting plane and side, in a frame where the solid is a ball."""
     out = []
-    n0 = np.cross(center - s, d)
-    if np.linalg.norm(n0) > 1e-9:
-        out.append(n0 / np.linalg.norm(n0))
-    helper = np.array([0.0, 0.0, 1.0]) if abs(d[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    u = np.cross(d, helper)
-    u /= np.linalg.norm(u)
-    w = np.cross(d, u)
-    for k in range(count):
-        ang = math.pi * k / count
-        out.append(math.cos(ang) * u + math.sin(ang) * w)
+    for k in ks:
+        for o, e1, e2, s2, r in _plane_walk(s, f, c, rho, k):
+            f2 = np.array([(f - o) @ e1, 0.0])
+            for side in (1, -1):
+                v = _circle_vertex(s2, r, side)
+                if v is None:
+                    continue
+                snapped = _snap_to_grid(s, f, c, rho, o + v[0] * e1 + v[1] * e2)
+                if snapped is not None:
+                    out.append((_wrap_length(s2, f2, r, side), snapped))
     return out
 
 
+def _snap_to_grid(s: Array, f: Array, c: Array, rho: float, v: Array) -> Array | None:
+    """The fixed grid point round the ball nearest to v that S sees past the ball.
+
+    The grid (latitude and longitude every `_STEP`, at radius rho / cos(_STEP))
+    is the same for every S and F, so the points a search visits round one
+    ball form a finite set, whatever the cutting planes were.
+    """
+    d = v - c
+    d = d / np.linalg.norm(d)
+    lat = math.asin(max(-1.0, min(1.0, float(d[2]))))
+    lon = math.atan2(d[1], d[0])
+    radius = rho / math.cos(_STEP)
+    best, best_len = None, math.inf
+    for i in (math.floor(lat / _STEP), math.ceil(lat / _STEP)):
+        la = max(-math.pi / 2, min(math.pi / 2, i * _STEP))
+        for j in (math.floor(lon / _STEP), math.ceil(lon / _STEP)):
+            lo = j * _STEP
+            q = c + radius * np.array([math.cos(la) * math.cos(lo), math.cos(la) * math.sin(lo), math.sin(la)])
+            if np.linalg.norm(q - s) < 1e-9 or not _segment_clear(s - c, q - c, rho):
+                continue
+            length = float(np.linalg.norm(q - s) + np.linalg.norm(f - q))
+            if length < best_len:
+                best, best_len = q, length
+    return best
+
+
+def _wrap_length(s2: Array, f2: Array, r: float, side: int) -> float:
+    """Length of the whole circumscribed walk from s2 to f2 (for ranking planes)."""
+    total, cur = 0.0, s2
+    for _ in range(int(2 * math.pi / _STEP) + 2):
+        if _segment_clear(cur, f2, r):
+            break
+        v = _circle_vertex(cur, r, side)
+        if v is None or np.linalg.norm(v - cur) < 1e-12:
+            break
+        total += float(np.linalg.norm(v - cur))
+        cur = v
+    return total + float(np.linalg.norm(f2 - cur))
+
+
+def _segment_clear(a: Array, b: Array, r: float) -> bool:
+    d = b - a
+    t = float(np.clip(-(a @ d) / max(float(d @ d), 1e-18), 0.0, 1.0))
+    return float(np.linalg.norm(a + t * d)) >= r * (1 - 1e-9)
+
+
+def _directions(f: Array, c: Array) -> list[Array]:
+    """Cutting-plane directions: towards the centre, horizontal across F's bearing, vertical."""
+    z = np.array([0.0, 0.0, 1.0])
+    to_c = c - f
+    across = np.cross(z, to_c)
+    ks = [to_c]
+    if np.linalg.norm(across) > 1e-9:
+        ks.append(across / np.linalg.norm(across))
+    ks.append(z)
+    return ks
+
+
 def candidates_sphere(obstacle: Sphere, s: Array, f: Array, margin: float) -> list[Array]:
-    """Both ways round in the plane through S, F and the centre, and round in a horizontal-ish plane."""
+    """Both ways round in the plane through S, F and the centre, and in a near-horizontal and a vertical plane."""
     c = np.asarray(obstacle.center, float)
     rho = (obstacle.radius + margin) * _PAD
-    out: list[Array] = []
-    for normal in _normals_through(s, f, c, 2)[:3]:
-        e1, e2 = _plane_basis(c, s, f, normal)
-        # The plane through S and F may miss the centre: cut circle of the sphere.
-        off = float((s - c) @ (normal / np.linalg.norm(normal)))
-        if abs(off) >= rho:
-            continue
-        r_cut = math.sqrt(rho * rho - off * off)
-        o = c + off * normal / np.linalg.norm(normal)
-        s2 = np.array([(s - o) @ e1, (s - o) @ e2])
-        f2 = np.array([(f - o) @ e1, (f - o) @ e2])
-        for side in (1, -1):
-            pts = _circle_detour(s2, f2, r_cut, side)
-            if pts:
-                out.extend(o + p[0] * e1 + p[1] * e2 for p in pts)
-    return _far_enough(out, s, 1e-6)
+    return _far_enough([p for _, p in _ball_candidates(s, f, c, rho, _directions(f, c))], s, 1e-6)
 
 
 def candidates_ellipsoid(obstacle: Ellipsoid, s: Array, f: Array, margin: float) -> list[Array]:
-    """The best detour over a few cutting planes through S and F, per side.
+    """The best few of several cutting planes through S and F.
 
-    Works in the frame that maps the grown ellipsoid (axes + margin) to the
-    unit sphere: planes stay planes, the cut is a circle there, and its
-    circumscribed-polygon points map back to points outside the ellipsoid.
-    The plane is chosen by the true (world) length of S - points - F.
+    Works in the frame that maps the ellipsoid with axes grown by `margin` to
+    the unit ball (a linear map: planes stay planes, polygon vertices outside
+    the ball map to points outside the ellipsoid, which contains the solid
+    grown by `margin`). Planes are ranked by the walk's length in that frame.
     """
     axes = (np.asarray(obstacle.axes, float) + margin) * _PAD
     ls = obstacle.to_local(s[None, :])[0] / axes
     lf = obstacle.to_local(f[None, :])[0] / axes
-
-    def back(q: Array) -> Array:
-        return obstacle.to_world((q * axes)[None, :])[0]
-
-    scored: list[tuple[float, Array]] = []
-    for normal in _normals_through(ls, lf, np.zeros(3), 6):
-        e1, e2 = _plane_basis(np.zeros(3), ls, lf, normal)
-        off = float(ls @ normal)
-        if abs(off) >= 1.0:
-            continue
-        r_cut = math.sqrt(1.0 - off * off)
-        o = off * normal
-        s2 = np.array([(ls - o) @ e1, (ls - o) @ e2])
-        f2 = np.array([(lf - o) @ e1, (lf - o) @ e2])
-        for side in (1, -1):
-            pts = _circle_detour(s2, f2, r_cut, side)
-            if pts:
-                p = back(o + pts[0][0] * e1 + pts[0][1] * e2)
-                scored.append((_plane_wrap_length(s2, f2, r_cut, side, axes, o, e1, e2, obstacle, s, f), p))
-    scored.sort(key=lambda item: item[0])
-    return _far_enough([p for _, p in scored[:4]], s, 1e-6)
+    z = np.array([0.0, 0.0, 1.0])
+    ks = _directions(lf, np.zeros(3))
+    across = np.cross(z, -lf)
+    if np.linalg.norm(across) > 1e-9:
+        across /= np.linalg.norm(across)
+        ks += [across + z, across - z]
+    scored = sorted(_ball_candidates(ls, lf, np.zeros(3), 1.0, ks), key=lambda item: item[0])
+    pts = [obstacle.to_world((q * axes)[None, :])[0] for _, q in scored[:4]]
+    return _far_enough(pts, s, 1e-6)
 
 
-def _plane_wrap_length(s2, f2, rho, side, axes, o, e1, e2, obstacle, s, f) -> float:
-    """World length of the whole circumscribed detour in one cutting plane (for choosing planes)."""
-    pts = []
-    cur = s2
-    for _ in range(40):
-        step = _circle_detour(cur, f2, rho, side)
-        if not step:
-            break
-        pts.append(step[0])
-        cur = step[0]
-        if _circle_detour(cur, f2, rho, side) is None:
-            break
-        # Stop once the segment to f2 clears the circle.
-        d = f2 - cur
-        t = float(np.clip(-(cur @ d) / max(d @ d, 1e-18), 0, 1))
-        if np.linalg.norm(cur + t * d) >= rho:
-            break
-    world = [obstacle.to_world(((o + p[0] * e1 + p[1] * e2) * axes)[None, :])[0] for p in pts]
-    return detour_length(s, world, f)
+def _quantise(z: float, step: float) -> float:
+    return round(z / step) * step
 
 
-def _around_vertical_axis(axis_xy: Array, radius: float, s: Array, f: Array) -> list[Array]:
-    """Points passing round a vertical axis at `radius` (horizontal tangents), z following the ground track."""
-    s2, f2 = s[:2] - axis_xy, f[:2] - axis_xy
+def _around_vertical_axis(axis_xy: Array, radius: float, s: Array, f: Array, z_step: float) -> list[Array]:
+    """Points passing round a vertical axis at `radius` (horizontal tangents), z following the ground track.
+
+    z is where the straight climb from S to F would be after the horizontal
+    distance travelled, rounded to `z_step` (a finite set of points).
+    """
+    ref = f[:2] - axis_xy
+    if np.linalg.norm(ref) < 1e-12:
+        return []
+    e1 = ref / np.linalg.norm(ref)
+    e2 = np.array([-e1[1], e1[0]])
+    s2 = np.array([(s[:2] - axis_xy) @ e1, (s[:2] - axis_xy) @ e2])
+    f2 = np.array([float(np.linalg.norm(ref)), 0.0])
     out = []
     for side in (1, -1):
-        pts = _circle_detour(s2, f2, radius, side)
-        if not pts:
+        v = _circle_vertex(s2, radius, side)
+        if v is None:
             continue
-        p2 = pts[0]
-        # z in proportion to the horizontal distance travelled so far, on the way to f.
-        done = float(np.linalg.norm(p2 - s2))
-        rest = float(np.linalg.norm(f2 - p2))
+        done = float(np.linalg.norm(v - s2))
+        rest = _wrap_length(v, f2, radius, side)
         z = s[2] + (f[2] - s[2]) * done / max(done + rest, 1e-12)
-        out.append(np.array([*(p2 + axis_xy), z]))
+        out.append(np.array([*(axis_xy + v[0] * e1 + v[1] * e2), _quantise(z, z_step)]))
     return out
 
 
+def _z_step(obstacle, margin: float) -> float:
+    """Heights of points round a vertical axis are rounded to 1/16 of the solid's height."""
+    return max(obstacle.height / 16.0, margin)
+
+
 def candidates_cylinder(obstacle: Cylinder, s: Array, f: Array, margin: float) -> list[Array]:
+    """Round the side (horizontal tangents) or over the top / under the bottom disc."""
     axis = np.asarray(obstacle.base[:2], float)
     zlo, zhi = obstacle.z_range
     r = (obstacle.radius + margin) * _PAD
-    out = _around_vertical_axis(axis, r, s, f)
+    out = _around_vertical_axis(axis, r, s, f, _z_step(obstacle, margin))
     out += _over_disc(axis, r, zhi + margin * _PAD, s, f)
     out += _over_disc(axis, r, zlo - margin * _PAD, s, f)
     return _far_enough(out, s, 1e-6)
@@ -421,23 +454,24 @@ def _over_disc(axis: Array, r: float, z: float, s: Array, f: Array) -> list[Arra
     for t in ((-b - root) / a, (-b + root) / a):
         if -1e-9 <= t <= 1 + 1e-9:
             q = s[:2] + t * d
-            out.append(np.array([*q, z]))
+            # Rounded to a fixed angle on the rim so repeated visits reuse points.
+            ang = _quantise(math.atan2(q[1] - axis[1], q[0] - axis[0]), _STEP / 8)
+            rr = r / math.cos(_STEP / 16)
+            out.append(np.array([axis[0] + rr * math.cos(ang), axis[1] + rr * math.sin(ang), z]))
     return out
 
 
 def candidates_cone(obstacle: Cone, s: Array, f: Array, margin: float) -> list[Array]:
+    """Round the side at the radius of the lower end of the pass, or over the apex."""
     axis = np.asarray(obstacle.base[:2], float)
     zlo, zhi = obstacle.z_range
     slope = math.hypot(1.0, obstacle.radius / obstacle.height)  # horizontal growth of the slanted side
-    out = []
-    # Around: the radius at the lower end of the pass (wider there), grown horizontally.
-    z_pass = min(s[2], f[2])
+    step = _z_step(obstacle, margin)
+    z_pass = _quantise(min(s[2], f[2]), step) - step
     r = (obstacle.radius_at(min(max(z_pass, zlo), zhi)) + margin * slope) * _PAD
-    r = max(r, margin * slope * _PAD)
     if z_pass < zlo:
         r = (obstacle.radius + margin * slope) * _PAD
-    out += _around_vertical_axis(axis, r, s, f)
-    # Over the apex.
+    out = _around_vertical_axis(axis, max(r, margin * slope * _PAD + 1e-9), s, f, step)
     out.append(np.array([*axis, zhi + margin * slope * _PAD]))
     return _far_enough(out, s, 1e-6)
 
