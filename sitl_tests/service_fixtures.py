@@ -42,9 +42,10 @@ def demo_plan() -> Plan:
 
 
 def fast_config(url: str, backup_dir: Path, **planning) -> ServiceConfig:
-    """Short protocol timeouts (loopback) but no faster than the vehicle's re-request (ArduPilot: 1 s)."""
+    """Short protocol steps (loopback), but a stalled transfer is given up only after 8 s, as ArduPilot does:
+    under loss the vehicle's re-requests (every 1 s) are what carries an upload on."""
     cfg = ServiceConfig(
-        connection=ConnectionConfig(url=url, heartbeat_timeout_s=5.0, transfer_timeout_s=0.4, transfer_retries=6,
+        connection=ConnectionConfig(url=url, heartbeat_timeout_s=5.0, transfer_timeout_s=0.4, transfer_retries=20,
                                     param_timeout_s=0.4),
         upload=UploadConfig(attempts=2, restore_attempts=6, restore_backoff_s=0.5),
         watch=WatchConfig(poll_interval_s=0.3, backoff_initial_s=0.2, backoff_max_s=1.0),
