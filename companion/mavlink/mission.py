@@ -226,8 +226,9 @@ class MissionClient:
                         continue
                     if highest == n - 1 and cfg.verify_lost_ack:
                         return await self._verify(plan, mission_type)
-                    result = MissionResult.INVALID_SEQUENCE if saw_invalid_sequence else MissionResult.TIMEOUT
-                    raise MissionError(result, f"upload stalled after item {highest} of {n}", mission_type)
+                    echoes = " (the vehicle answered repeats with INVALID_SEQUENCE)" if saw_invalid_sequence else ""
+                    raise MissionError(MissionResult.TIMEOUT, f"upload stalled after item {highest} of {n}{echoes}",
+                                       mission_type)
                 kind = msg.get_type()
                 if kind in ("MISSION_REQUEST", "MISSION_REQUEST_INT"):
                     seq = int(msg.seq)
