@@ -1,0 +1,455 @@
+"""Corner fixes for the vehicle's turning radii (paper Sec. 2.2): a polyline -> a flyable path.
+
+The path is treated as a ground track plus a height profile, so a corner
+that turns in both planes splits its turn: the ground track (x, y) gets an
+arc of radius R1 at every corner, the profile (s, z), with s the horizontal
+distance flown along the filleted ground track, an arc of radius R2 at every
+corner (2D scenes have the ground track only). Horizontal curvature is then
+at most 1/R1 and vertical curvature at most 1/R2 everywhere.
+
+Fixes, in order, until every arc fits and the whole curve keeps the clearance:
+
+1. the arc tangent to both neighbouring segments (tangent length R tan(theta/2));
+2. where it cuts into the clearance of the obstacle it turns round, the
+   corner moves outward along its bisector, first by R (sec(theta/2) - 1), so
+   the arc passes where the corner was, then by doubling steps;
+3. where two neighbouring arcs overlap on a short segment (the paper's
+   W < R1: the turn cannot wait for the corner) and both turn the same way,
+   the turn begins early: the two corners merge into the intersection of the
+   incoming and outgoing lines, one turn starting before the first corner;
+4. otherwise the `replan` callable is asked for a polyline with a wider
+   detour, and the fixes run again on it;
+5. when that fails too, `TurnFailure` names the corner.
+
+The curve is checked by the collision world as chains of short capsules whose
+radius is the clearance plus each chord's sagitta, so the clearance holds on
+the flown arcs, not only on the chords. Waypoints sample the arcs so that
+consecutive segments turn by at most `MAX_STEP_DEG` per plane (well under 10
+degrees in all): three consecutive waypoints on an arc lie on it, so their
+circumradius is its radius. See docs/corners.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import numpy as np
+
+Array = np.ndarray
+MAX_STEP_DEG = 4.0  # per plane; a corner turning in both stays under 10 degrees per waypoint
+RADIUS_PAD = 1.002  # arcs are flown a little wider than the limit, absorbing chord/arc rounding
+Replan = Callable[[float], Optional[Array]]
+
+
+@dataclass(frozen=True)
+class Arc:
+    """One turn: in the ground track ("horizontal") or in the height profile ("vertical")."""
+
+    plane: str
+    corner: int  # index into FlyablePath.polyline
+    radius: float
+    angle_deg: float
+    start: tuple[float, ...]  # world point where the turn begins
+    end: tuple[float, ...]
+    center: tuple[float, float]  # (x, y) for horizontal arcs, (s, z) for vertical ones
+
+    def to_json(self) -> dict:
+        return {"plane": self.plane, "corner": self.corner, "radius": self.radius, "angle_deg": self.angle_deg,
+                "start": list(self.start), "end": list(self.end), "center": list(self.center)}
+
+
+@dataclass(frozen=True)
+class FlyablePath:
+    """Lines and arcs, sampled into the waypoints an autopilot flies."""
+
+    waypoints: Array  # (m, d): start, turn samples, goal
+    polyline: Array  # (n, d): the corners the arcs round, after fixes
+    original: Array  # (n0, d): the polyline given
+    arcs: tuple[Arc, ...]
+    fixes: tuple[str, ...]  # per interior corner of `polyline`: "arc", "pushed", "early", ...
+    length: float
+    replanned: bool = False
+
+    @property
+    def turn_starts(self) -> Array:
+        pts = [a.start for a in self.arcs]
+        return np.array(pts) if pts else np.zeros((0, self.polyline.shape[1]))
+
+    def extra(self) -> dict:
+        """Fields for PlanResult.extra / the CLI's JSON."""
+        return {"arcs": [a.to_json() for a in self.arcs],
+                "turn_starts": [list(map(float, p)) for p in self.turn_starts],
+                "corner_fixes": list(self.fixes), "replanned": self.replanned}
+
+
+@dataclass(frozen=True)
+class TurnFailure:
+    """No fix made this corner flyable."""
+
+    corner: int
+    point: tuple[float, ...]
+    reason: str
+
+
+# ---------------------------------------------------------------- a filleted planar polyline
+
+
+@dataclass(frozen=True)
+class _Fillet:
+    """A 2D polyline with an arc of radius R at every interior vertex, parametrised by arc length."""
+
+    pts: Array
+    radius: float
+    tangent: Array  # (n,) tangent length per vertex (0 at the ends)
+    theta: Array  # (n,) turn angle per vertex
+    sign: Array  # (n,) +1 left turn, -1 right turn
+    centers: Array  # (n, 2)
+    starts: Array  # (n, 2) arc start (A) per vertex
+    ends: Array  # (n, 2)
+    knots: Array  # arc length at: start, then A_i, B_i per interior vertex, end
+    mid_s: Array  # (n,) arc length at each vertex's arc midpoint (its own position at the ends)
+
+    @classmethod
+    def build(cls, pts: Array, radius: float) -> "_Fillet":
+        n = len(pts)
+        seg = np.diff(pts, axis=0)
+        L = np.linalg.norm(seg, axis=1)
+        u = seg / np.maximum(L, 1e-300)[:, None]
+        tangent, theta, sign = np.zeros(n), np.zeros(n), np.ones(n)
+        centers, starts, ends = pts.copy(), pts.copy(), pts.copy()
+        for i in range(1, n - 1):
+            a, b = u[i - 1], u[i]
+            th = math.acos(max(-1.0, min(1.0, float(a @ b))))
+            if th < 1e-9 or radius <= 0:
+                continue
+            sg = 1.0 if a[0] * b[1] - a[1] * b[0] >= 0 else -1.0
+            t = radius * math.tan(th / 2)
+            theta[i], sign[i], tangent[i] = th, sg, t
+            starts[i] = pts[i] - t * a
+            ends[i] = pts[i] + t * b
+            centers[i] = starts[i] + radius * sg * np.array([-a[1], a[0]])
+        knots = [0.0]
+        mid = np.zeros(n)
+        s = 0.0
+        for i in range(n - 1):
+            s += L[i] - tangent[i] - tangent[i + 1]
+            if i + 1 < n - 1:
+                knots.append(s)
+                mid[i + 1] = s + radius * theta[i + 1] / 2
+                s += radius * theta[i + 1]
+                knots.append(s)
+        knots.append(s)
+        mid[-1] = s
+        return cls(pts, radius, tangent, theta, sign, centers, starts, ends, np.array(knots), mid)
+
+    @property
+    def length(self) -> float:
+        return float(self.knots[-1])
+
+    def overflow(self) -> Array:
+        """Per segment, how much the two arcs at its ends overrun it (> 0: they do not fit)."""
+        L = np.linalg.norm(np.diff(self.pts, axis=0), axis=1)
+        return self.tangent[:-1] + self.tangent[1:] - L
+
+    def evaluate(self, s: Array) -> Array:
+        s = np.clip(np.asarray(s, float), 0.0, self.length)
+        out = np.empty((len(s), 2))
+        n = len(self.pts)
+        # Pieces: line 0, then (arc i, line i) for i = 1..n-2.
+        piece = np.searchsorted(self.knots, s, side="right") - 1
+        piece = np.clip(piece, 0, len(self.knots) - 2)
+        for k in np.unique(piece):
+            m = piece == k
+            s0 = self.knots[k]
+            if k % 2 == 0:  # line from B of vertex k/2 (or the start) to A of vertex k/2 + 1
+                i = k // 2
+                a = self.pts[0] if i == 0 else self.ends[i]
+                b = self.pts[-1] if i + 1 == n - 1 else self.starts[i + 1]
+                span = max(self.knots[k + 1] - s0, 1e-300)
+                w = ((s[m] - s0) / span)[:, None]
+                out[m] = a + w * (b - a)
+            else:  # arc at vertex (k + 1) // 2
+                i = (k + 1) // 2
+                c = self.centers[i]
+                phi0 = math.atan2(self.starts[i][1] - c[1], self.starts[i][0] - c[0])
+                phi = phi0 + self.sign[i] * (s[m] - s0) / self.radius
+                out[m] = c + self.radius * np.column_stack([np.cos(phi), np.sin(phi)])
+        return out
+
+    def arc_samples(self, step: float) -> Array:
+        """Arc-length positions of every knot and of arc subdivisions at most `step` radians apart."""
+        out = [self.knots]
+        for i in range(1, len(self.pts) - 1):
+            if self.theta[i] > 0:
+                k = max(1, math.ceil(self.theta[i] / step))
+                s0 = self.knots[2 * i - 1]
+                out.append(s0 + self.radius * self.theta[i] * np.arange(1, k) / k)
+        return np.unique(np.concatenate(out))
+
+    def in_arc(self, s: Array) -> Array:
+        """Index of the vertex whose arc contains s (strictly inside), else -1."""
+        piece = np.searchsorted(self.knots, s, side="right") - 1
+        inside = (piece % 2 == 1) & (s > self.knots[np.clip(piece, 0, len(self.knots) - 1)] + 1e-12)
+        return np.where(inside, (piece + 1) // 2, -1)
+
+
+# ---------------------------------------------------------------- building the curve
+
+
+@dataclass(frozen=True)
+class _Curve:
+    points: Array  # (m, d) samples
+    h_arc: Array  # (m-1,) vertex index of the horizontal arc each chord lies on, -1 none
+    v_arc: Array  # (m-1,) same for the profile
+    sag: Array  # (m-1,) chord sagitta bound
+    ground: _Fillet
+    profile: _Fillet | None
+    groups: list[list[int]]  # polyline vertices per ground-track vertex (a vertical segment shares one)
+
+
+def _dedupe_xy(poly: Array) -> tuple[Array, list[list[int]]]:
+    groups: list[list[int]] = [[0]]
+    for i in range(1, len(poly)):
+        if np.linalg.norm(poly[i, :2] - poly[groups[-1][0], :2]) < 1e-9:
+            groups[-1].append(i)
+        else:
+            groups.append([i])
+    return np.array([poly[g[0], :2] for g in groups]), groups
+
+
+def _build(poly: Array, r1: float, r2: float) -> _Curve:
+    dim = poly.shape[1]
+    xy, groups = _dedupe_xy(poly)
+    ground = _Fillet.build(xy, r1 * RADIUS_PAD if r1 > 0 else 0.0)
+    step = math.radians(MAX_STEP_DEG)
+    if dim == 2:
+        s = ground.arc_samples(step)
+        pts = ground.evaluate(s)
+        mids = 0.5 * (s[:-1] + s[1:])
+        h = ground.in_arc(mids)
+        sag = np.where(h >= 0, ground.radius * (1 - math.cos(step / 2)), 0.0)
+        return _Curve(pts, h, np.full(len(h), -1), sag, ground, None, groups)
+    s_of_vertex = np.zeros(len(poly))
+    for gi, g in enumerate(groups):
+        s_of_vertex[g] = ground.mid_s[gi]
+    prof_pts = np.column_stack([s_of_vertex, poly[:, 2]])
+    profile = _Fillet.build(prof_pts, r2 * RADIUS_PAD if r2 > 0 else 0.0)
+    # Sample in profile arc length tau; ground-track knots and arc steps mapped to tau.
+    table_tau = profile.arc_samples(step / 8)
+    table_s = profile.evaluate(table_tau)[:, 0]
+    g_s = ground.arc_samples(step)
+    g_tau = np.interp(g_s, table_s, table_tau)
+    tau = np.unique(np.concatenate([profile.arc_samples(step), g_tau]))
+    sz = profile.evaluate(tau)
+    pts = np.column_stack([ground.evaluate(sz[:, 0]), sz[:, 1]])
+    mid_tau = 0.5 * (tau[:-1] + tau[1:])
+    mid_s = profile.evaluate(mid_tau)[:, 0]
+    h = ground.in_arc(mid_s)
+    v = profile.in_arc(mid_tau)
+    sag = (np.where(h >= 0, ground.radius * (1 - math.cos(step / 2)), 0.0)
+           + np.where(v >= 0, profile.radius * (1 - math.cos(step / 2)), 0.0))
+    return _Curve(pts, h, v, sag, ground, profile, groups)
+
+
+def _colliding_chords(curve: _Curve, world) -> list[int]:
+    bad = []
+    pts = curve.points
+    for k in range(len(pts) - 1):
+        c = world.clearance + curve.sag[k] + (1e-9 if curve.sag[k] > 0 else 0.0)
+        if not world.segment_free(pts[k], pts[k + 1], clearance=c):
+            bad.append(k)
+    return bad
+
+
+# ---------------------------------------------------------------- fixes
+
+
+def _push_ground(poly: Array, curve: _Curve, gi: int, times: int) -> Array:
+    g = curve.ground
+    p = g.pts
+    a = p[gi] - p[gi - 1]
+    b = p[gi + 1] - p[gi]
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    out_dir = a - b
+    if np.linalg.norm(out_dir) < 1e-12:
+        return poly
+    out_dir /= np.linalg.norm(out_dir)
+    d = g.radius * (1 / math.cos(g.theta[gi] / 2) - 1) * (2.0 ** times) + 1e-6
+    new = poly.copy()
+    for i in curve.groups[gi]:
+        new[i, :2] += d * out_dir
+    return new
+
+
+def _push_profile(poly: Array, curve: _Curve, i: int, times: int) -> Array:
+    pr = curve.profile
+    p = pr.pts
+    a = p[i] - p[i - 1]
+    b = p[i + 1] - p[i]
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    up = a[1] - b[1]
+    if abs(up) < 1e-12:
+        return poly
+    d = pr.radius * (1 / math.cos(pr.theta[i] / 2) - 1) * (2.0 ** times) + 1e-6
+    new = poly.copy()
+    new[i, 2] += math.copysign(d, up)
+    return new
+
+
+def _line_intersection(p1: Array, d1: Array, p2: Array, d2: Array) -> Array | None:
+    m = np.column_stack([d1, -d2])
+    if abs(np.linalg.det(m)) < 1e-12:
+        return None
+    t = np.linalg.solve(m, p2 - p1)
+    return p1 + t[0] * d1
+
+
+def _merge(poly: Array, curve: _Curve, seg: int) -> Array | None:
+    """The turn begins early: ground vertices seg and seg+1 become the meeting point of their outer lines."""
+    g = curve.ground
+    n = len(g.pts)
+    i, j = seg, seg + 1
+    if i < 1 or j > n - 2 or g.sign[i] != g.sign[j] or g.theta[i] + g.theta[j] >= math.radians(170):
+        return None
+    x = _line_intersection(g.pts[i], g.pts[i] - g.pts[i - 1], g.pts[j], g.pts[j + 1] - g.pts[j])
+    if x is None:
+        return None
+    keep_i, drop = curve.groups[i][0], curve.groups[i][1:] + curve.groups[j]
+    new = poly.copy()
+    new[keep_i, :2] = x
+    if poly.shape[1] == 3:
+        new[keep_i, 2] = 0.5 * (poly[keep_i, 2] + poly[curve.groups[j][-1], 2])
+    return np.delete(new, drop, axis=0)
+
+
+def _ground_corner_to_poly(curve: _Curve, gi: int) -> int:
+    return curve.groups[gi][0]
+
+
+def _fix(poly: Array, world, r1: float, r2: float, max_rounds: int = 24) -> tuple[_Curve | None, Array, list, TurnFailure | None]:
+    pushes: dict[tuple[str, int], int] = {}
+    fixes: dict[int, str] = {}
+    for _ in range(max_rounds):
+        curve = _build(poly, r1, r2)
+        over = curve.ground.overflow()
+        bad_seg = int(np.argmax(over)) if len(over) else -1
+        if bad_seg >= 0 and over[bad_seg] > 1e-9:
+            merged = _merge(poly, curve, bad_seg)
+            if merged is None:
+                gi = bad_seg if bad_seg >= 1 else bad_seg + 1
+                k = _ground_corner_to_poly(curve, min(gi, len(curve.groups) - 2))
+                return None, poly, [], TurnFailure(k, tuple(map(float, poly[k])),
+                                                   f"the turn at corner {k} does not fit: its arc of radius {r1:g} "
+                                                   f"needs {over[bad_seg]:.3g} more room along the path")
+            poly = merged
+            fixes = {}
+            continue
+        if curve.profile is not None:
+            vover = curve.profile.overflow()
+            vb = int(np.argmax(vover)) if len(vover) else -1
+            if vb >= 0 and vover[vb] > 1e-9:
+                k = vb if vb >= 1 else vb + 1
+                k = min(k, len(poly) - 2)
+                return None, poly, [], TurnFailure(k, tuple(map(float, poly[k])),
+                                                   f"the climb or descent at corner {k} does not fit an arc of "
+                                                   f"radius {r2:g}")
+        bad = _colliding_chords(curve, world)
+        if not bad:
+            labels = []
+            for i in range(1, len(poly) - 1):
+                labels.append(fixes.get(i, "arc"))
+            return curve, poly, labels, None
+        changed = False
+        done: set = set()
+        for k in bad:
+            for plane, idx in (("h", int(curve.h_arc[k])), ("v", int(curve.v_arc[k]))):
+                if idx < 0 or (plane, idx) in done:
+                    continue
+                done.add((plane, idx))
+                times = pushes.get((plane, idx), 0)
+                if times > 6:
+                    continue
+                pushes[(plane, idx)] = times + 1
+                if plane == "h":
+                    poly = _push_ground(poly, curve, idx, times)
+                    fixes[_ground_corner_to_poly(curve, idx)] = "pushed"
+                else:
+                    poly = _push_profile(poly, curve, idx, times)
+                    fixes[idx] = "pushed"
+                changed = True
+        if not changed:
+            k = int(np.clip(np.argmin([abs(float(np.linalg.norm(poly[j] - curve.points[bad[0]]))) for j in range(len(poly))]),
+                            1, len(poly) - 2)) if len(poly) > 2 else 0
+            return None, poly, [], TurnFailure(k, tuple(map(float, poly[k])),
+                                               f"the turn at corner {k} cannot keep the clearance")
+        if not all(world.in_bounds(p) for p in poly):
+            k = next(i for i, p in enumerate(poly) if not world.in_bounds(p))
+            return None, poly, [], TurnFailure(k, tuple(map(float, poly[k])),
+                                               f"the turn at corner {k} would leave the bounds")
+    return None, poly, [], TurnFailure(0, tuple(map(float, poly[0])), "corner fixes did not settle")
+
+
+def _arcs(curve: _Curve, poly: Array) -> tuple[Arc, ...]:
+    out = []
+    g = curve.ground
+    dim = poly.shape[1]
+
+    def world_at(plane: str, s_or_tau: float) -> tuple[float, ...]:
+        if curve.profile is None:
+            return tuple(map(float, g.evaluate(np.array([s_or_tau]))[0]))
+        if plane == "h":
+            table_tau = curve.profile.arc_samples(math.radians(0.5))
+            tau = float(np.interp(s_or_tau, curve.profile.evaluate(table_tau)[:, 0], table_tau))
+        else:
+            tau = s_or_tau
+        sz = curve.profile.evaluate(np.array([tau]))[0]
+        xy = g.evaluate(np.array([sz[0]]))[0]
+        return (float(xy[0]), float(xy[1]), float(sz[1]))
+
+    for gi in range(1, len(g.pts) - 1):
+        if g.theta[gi] > 0:
+            s0, s1 = g.knots[2 * gi - 1], g.knots[2 * gi]
+            out.append(Arc("horizontal", curve.groups[gi][0], g.radius, math.degrees(g.theta[gi]),
+                           world_at("h", s0), world_at("h", s1), tuple(map(float, g.centers[gi]))))
+    if curve.profile is not None and dim == 3:
+        p = curve.profile
+        for i in range(1, len(p.pts) - 1):
+            if p.theta[i] > 1e-6:
+                t0, t1 = p.knots[2 * i - 1], p.knots[2 * i]
+                out.append(Arc("vertical", i, p.radius, math.degrees(p.theta[i]),
+                               world_at("v", t0), world_at("v", t1), tuple(map(float, p.centers[i]))))
+    return tuple(sorted(out, key=lambda a: a.corner))
+
+
+def make_flyable(polyline, world, r1: float, r2: float, replan: Replan | None = None) -> FlyablePath | TurnFailure:
+    """Give every corner of `polyline` an arc of radius r1 (ground track) / r2 (profile), fixing what does not fit.
+
+    `world` is the scene's `CollisionWorld` (its clearance is kept along the
+    arcs). `replan(widen)` may return a polyline planned with every detour
+    widened by `widen`; it is asked with widen = R, then 2R, when the fixes
+    cannot make a corner flyable. Returns a `FlyablePath`, or a `TurnFailure`
+    naming the corner.
+    """
+    original = np.asarray(polyline, float)
+    r2_eff = r2 if original.shape[1] == 3 else 0.0
+    candidates: list[tuple[Array, bool]] = [(original, False)]
+    failure: TurnFailure | None = None
+    tried = 0
+    while candidates:
+        poly, replanned = candidates.pop(0)
+        if len(poly) < 2:
+            break
+        curve, fixed, labels, failure_now = _fix(poly.copy(), world, r1, r2_eff)
+        if curve is not None:
+            pts = curve.points
+            length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+            return FlyablePath(pts, fixed, original, _arcs(curve, fixed), tuple(labels), length, replanned)
+        failure = failure if failure is not None else failure_now
+        if replan is not None and tried < 2:
+            tried += 1
+            wider = replan(max(r1, r2_eff) * tried)
+            if wider is not None:
+                candidates.append((np.asarray(wider, float), True))
+    return failure or TurnFailure(0, tuple(map(float, original[0])), "no flyable path")
