@@ -80,16 +80,36 @@ def _finish(scene: Scene, world: CollisionWorld, path: np.ndarray, name: str, t0
             expansions: int, subgoals=()) -> PlanResult:
     """Post-processing shared by the sub-goal methods, and the final certification."""
     path = dedupe(path)
-    # Corner fixes for the vehicle's turning radii go here, one place for every method:
-    # when scene.vehicle.r1 > 0 or r2 > 0, `corners.make_flyable(scene, world, path)`
-    # will turn `path` into the flyable path (issue 3); until then the polyline is returned.
+    # Corner fixes for the vehicle's turning radii, one place for every method.
+    corners_kw: dict = {}
+    if scene.vehicle.r1 > 0 or (scene.dim == 3 and scene.vehicle.r2 > 0):
+        from .corners import TurnFailure, make_flyable
+
+        flyable = make_flyable(path, world, scene.vehicle.r1, scene.vehicle.r2,
+                               replan=lambda widen: _replan_wider(scene, widen))
+        if isinstance(flyable, TurnFailure):
+            return PlanResult.failure(Status.INFEASIBLE_TURN, flyable.reason, name, time.perf_counter() - t0,
+                                      stats=PlanStats(world.checks, expansions), corners=tuple(map(tuple, path)))
+        corners_kw = {"corners": tuple(tuple(float(x) for x in p) for p in path), "extra": flyable.extra()}
+        path = flyable.waypoints
     elapsed = time.perf_counter() - t0
     stats = PlanStats(collision_checks=world.checks, expansions=expansions)
     sub = tuple(tuple(float(x) for x in p) for p in subgoals)
     if not world.path_free(path):
         return PlanResult.from_path(path, name, elapsed, status=Status.INVALID,
-                                    reason="the path fails the collision check", stats=stats, subgoals=sub)
-    return PlanResult.from_path(path, name, elapsed, stats=stats, subgoals=sub)
+                                    reason="the path fails the collision check", stats=stats, subgoals=sub,
+                                    **corners_kw)
+    return PlanResult.from_path(path, name, elapsed, stats=stats, subgoals=sub, **corners_kw)
+
+
+def _replan_wider(scene: Scene, widen: float) -> np.ndarray | None:
+    """The sub-goal path with every obstacle grown by `widen` more: a wider detour for corner fixes."""
+    wide = CollisionWorld(scene.obstacles, scene.vehicle.clearance + widen, scene.dim, scene.bounds)
+    if not (wide.point_free(scene.start) and wide.point_free(scene.goal)):
+        return None
+    found = subgoal_search(wide, scene.start_point, scene.goal_point, subgoal_rules.candidates,
+                           margin_for(scene) + widen)
+    return None if found.path is None else shortcut(wide, found.path)
 
 
 def plan_subgoal(scene: Scene, max_expansions: int = 20000, time_limit_s: float = 5.0,
