@@ -138,7 +138,6 @@ async def test_silent_link_mid_upload_times_out_in_the_configured_time(start_sim
             started["t"] = time.monotonic()
             sim.faults.go_silent(30.0)
 
-    remove = sim.link.add_listener(lambda m: None)
     conn.link.add_listener(on_request)
     t0 = time.monotonic()
     with pytest.raises(MissionError) as err:
@@ -147,7 +146,6 @@ async def test_silent_link_mid_upload_times_out_in_the_configured_time(start_sim
     assert err.value.result is MissionResult.TIMEOUT
     assert 1.0 <= elapsed < 1.2 + 2.0  # (retries + 1) * timeout_s, with generous slack
     assert time.monotonic() - t0 < 10
-    remove()
 
 
 async def test_silent_link_mid_download_times_out(start_sim, connect_to):
@@ -189,13 +187,7 @@ async def test_cancelled_upload_leaves_nothing_running(start_sim, connect_to):
 async def test_vehicle_cancel_is_reported(start_sim, connect_to):
     sim = await start_sim(_sim_config(10))
     conn = await connect_to(sim, ConnectConfig(transfer=TransferConfig(timeout_s=2.0, retries=5)))
-    sim.faults.drop_in = 1.0  # the vehicle hears nothing after the count... so count must pass first
-
-    def drop_after_count(msg):
-        pass
-
-    sim.faults.drop_in = 0.0
-    sim.config.missions.abandon_s = 0.5
+    sim.config.missions.abandon_s = 0.5  # the vehicle gives up on a transfer gone silent
 
     def on_request(msg):
         if msg.get_type() == "MISSION_REQUEST" and msg.seq == 3:
@@ -215,7 +207,6 @@ async def test_out_of_order_and_duplicate_requests_are_answered(udp_port):
     try:
         client = MissionClient(client_link, Autopilot(1, 1, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
                                                       mavlink.MAV_TYPE_QUADROTOR), TransferConfig(timeout_s=1.0))
-        home = pf.SimConfig().home if hasattr(pf, "SimConfig") else None
         from companion.sim import DEFAULT_HOME
         items = pf.fence(DEFAULT_HOME)[:5]
         got: dict[int, object] = {}
@@ -251,8 +242,7 @@ async def test_nack_maps_to_result(udp_port):
             for code, result in [(mavlink.MAV_MISSION_DENIED, MissionResult.DENIED),
                                  (mavlink.MAV_MISSION_INVALID_PARAM3, MissionResult.INVALID_PARAM),
                                  (mavlink.MAV_MISSION_UNSUPPORTED_FRAME, MissionResult.UNSUPPORTED_FRAME)]:
-                upload = asyncio.create_task(client.upload(pf.rally(pf.DEFAULT_HOME if hasattr(pf, "DEFAULT_HOME")
-                                                                    else _home()), MissionType.RALLY))
+                upload = asyncio.create_task(client.upload(pf.rally(_home()), MissionType.RALLY))
                 await sub.get(2.0)
                 vehicle.send(vehicle.mav.mission_ack_encode(1, 191, code, MissionType.RALLY))
                 with pytest.raises(MissionError) as err:
