@@ -78,8 +78,10 @@ def plot_2d(scene: Scene, result: PlanResult | None, ax) -> None:
 
 def plot_scene(scene: Scene, result: PlanResult | None, out: str | Path, title: str | None = None) -> Path:
     """Write a PNG of the scene and the plan; returns the path written."""
-    if scene.dim != 2:
-        raise NotImplementedError("3D plots are not available yet")
+    if scene.dim == 3:
+        from .plot3d import plot_scene_3d
+
+        return plot_scene_3d(scene, result, out, title)
     fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
     plot_2d(scene, result, ax)
     status = "" if result is None else f" [{result.status.value}]"
