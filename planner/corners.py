@@ -39,7 +39,8 @@ import numpy as np
 
 Array = np.ndarray
 MAX_STEP_DEG = 4.0  # per plane; a corner turning in both stays under 10 degrees per waypoint
-RADIUS_PAD = 1.002  # arcs are flown a little wider than the limit, absorbing chord/arc rounding
+RADIUS_PAD = 1.005  # arcs are flown a little wider than the limit, absorbing chord/arc rounding
+PROFILE_PAD = 1.02
 Replan = Callable[[float], Optional[Array]]
 
 
@@ -167,8 +168,8 @@ class _Fillet:
                 i = k // 2
                 a = self.pts[0] if i == 0 else self.ends[i]
                 b = self.pts[-1] if i + 1 == n - 1 else self.starts[i + 1]
-                span = max(self.knots[k + 1] - s0, 1e-300)
-                w = ((s[m] - s0) / span)[:, None]
+                span = self.knots[k + 1] - s0
+                w = ((s[m] - s0) / span)[:, None] if span > 1e-12 else np.zeros((int(m.sum()), 1))
                 out[m] = a + w * (b - a)
             else:  # arc at vertex (k + 1) // 2
                 i = (k + 1) // 2
@@ -235,7 +236,9 @@ def _build(poly: Array, r1: float, r2: float) -> _Curve:
     for gi, g in enumerate(groups):
         s_of_vertex[g] = ground.mid_s[gi]
     prof_pts = np.column_stack([s_of_vertex, poly[:, 2]])
-    profile = _Fillet.build(prof_pts, r2 * RADIUS_PAD if r2 > 0 else 0.0)
+    # The profile's horizontal distance is measured along arcs of the ground track, an autopilot's (and a
+    # checker's) along chords between waypoints: a wider pad keeps the chord-measured radius above R2.
+    profile = _Fillet.build(prof_pts, r2 * PROFILE_PAD if r2 > 0 else 0.0)
     # Sample in profile arc length tau; ground-track knots and arc steps mapped to tau.
     table_tau = profile.arc_samples(step / 8)
     table_s = profile.evaluate(table_tau)[:, 0]

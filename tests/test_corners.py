@@ -1,0 +1,106 @@
+"""Corner fixes: arcs of radius R1/R2, their curvature and clearance, infeasible turns."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from planner.collision import CollisionWorld
+from planner.corners import FlyablePath, TurnFailure, make_flyable
+from planner.obstacles import Box, Circle, Rectangle
+
+
+def circumradius(a, b, c) -> float:
+    ab, bc, ca = np.linalg.norm(b - a), np.linalg.norm(c - b), np.linalg.norm(a - c)
+    cross = abs((b - a)[0] * (c - a)[1] - (b - a)[1] * (c - a)[0])
+    return np.inf if cross < 1e-14 else ab * bc * ca / (2 * cross)
+
+
+def curvature_radii(pts: np.ndarray) -> tuple[float, float]:
+    """Smallest circumradius of consecutive waypoints: ground track, and profile (horizontal distance, z)."""
+    h = min((circumradius(*pts[i:i + 3, :2]) for i in range(len(pts) - 2)), default=np.inf)
+    if pts.shape[1] == 2:
+        return h, np.inf
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1))])
+    q = np.column_stack([s, pts[:, 2]])
+    v = min((circumradius(*q[i:i + 3]) for i in range(len(q) - 2)), default=np.inf)
+    return h, v
+
+
+def analytic_clearance(obstacles, pts: np.ndarray) -> float:
+    dense = np.concatenate([pts[i] + np.linspace(0, 1, 30)[:, None] * (pts[i + 1] - pts[i])
+                            for i in range(len(pts) - 1)])
+    return min(float(o.signed_distance(dense).min()) for o in obstacles)
+
+
+def test_right_angle_arc_2d():
+    world = CollisionWorld([], 0.0, 2)
+    fp = make_flyable(np.array([[0.0, 0], [10, 0], [10, 10]]), world, 2.0, 0.0)
+    assert isinstance(fp, FlyablePath)
+    assert fp.fixes == ("arc",)
+    arc = fp.arcs[0]
+    assert arc.angle_deg == pytest.approx(90)
+    assert np.allclose(arc.start, [10 - 2 * 1.005, 0], atol=1e-6)
+    assert fp.length == pytest.approx(20 - 2 * 2.01 + np.pi * 2.01 / 2, rel=1e-4)
+    h, _ = curvature_radii(fp.waypoints)
+    assert h >= 2.0
+
+
+def test_arc_round_an_obstacle_corner_is_pushed_out_and_keeps_clearance():
+    rect = Rectangle((5.0, -5.0), (10.0, 10.0))
+    world = CollisionWorld([rect], 0.5, 2)
+    # Hugging the rectangle's corner (10, 0) at the clearance.
+    c = 0.5 + 1e-4
+    poly = np.array([[0.0, c], [10 + c, c], [10 + c, -10.0]])
+    fp = make_flyable(poly, world, 3.0, 0.0)
+    assert isinstance(fp, FlyablePath)
+    assert "pushed" in fp.fixes
+    assert analytic_clearance([rect], fp.waypoints) >= 0.5 - 1e-6
+
+
+def test_short_segment_merges_two_turns():
+    world = CollisionWorld([], 0.0, 2)
+    poly = np.array([[0.0, 0], [10, 0], [10.5, 0.5], [10.5, 10]])
+    fp = make_flyable(poly, world, 3.0, 0.0)
+    assert isinstance(fp, FlyablePath)
+    assert len(fp.polyline) == 3
+
+
+def test_infeasible_turn_names_the_corner():
+    world = CollisionWorld([Circle((5.0, 5.0), 0.5)], 0.0, 2)
+    poly = np.array([[0.0, 0], [10, 0], [0.5, 1.0]])  # a hairpin no arc of radius 5 fits
+    out = make_flyable(poly, world, 5.0, 0.0)
+    assert isinstance(out, TurnFailure)
+    assert out.corner == 1 and "corner 1" in out.reason
+
+
+def test_vertical_arcs_in_3d():
+    world = CollisionWorld([Box((20.0, 0.0, 1.0), (4.0, 40.0, 2.0))], 0.2, 3)
+    poly = np.array([[0.0, 0, 0.5], [18 - 0.21, 0, 2.21], [22.21, 0, 2.21], [40, 0, 0.5]])
+    fp = make_flyable(poly, world, 2.0, 1.0)
+    assert isinstance(fp, FlyablePath)
+    h, v = curvature_radii(fp.waypoints)
+    assert v >= 1.0 and h >= 2.0
+    assert analytic_clearance(world.obstacles, fp.waypoints) >= 0.2 - 1e-6
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.floats(0, 60), st.floats(0, 60), st.floats(0, 8)), min_size=3, max_size=6),
+       st.floats(0.5, 3.0), st.floats(0.3, 2.0))
+def test_flyable_paths_meet_curvature_bounds(points, r1, r2):
+    poly = np.array(points)
+    keep = [0] + [i for i in range(1, len(poly)) if np.linalg.norm(poly[i, :2] - poly[i - 1, :2]) > 1.0]
+    poly = poly[keep]
+    if len(poly) < 2:
+        return
+    world = CollisionWorld([], 0.0, 3)
+    fp = make_flyable(poly, world, r1, r2)
+    if isinstance(fp, TurnFailure):
+        return
+    h, v = curvature_radii(fp.waypoints)
+    assert h >= r1 * (1 - 1e-6)
+    assert v >= r2 * (1 - 1e-6)
+    d = np.diff(fp.waypoints, axis=0)
+    d = d / np.linalg.norm(d, axis=1)[:, None]
+    turn = np.degrees(np.arccos(np.clip((d[:-1] * d[1:]).sum(axis=1), -1, 1)))
+    assert turn.max(initial=0) <= 10.0

@@ -1,0 +1,87 @@
+"""3D sub-goal rules: Algorithm 4.1 by hand (Fig. 7), sphere and cylinder detours, fly-over vs around."""
+
+import math
+
+import numpy as np
+import pytest
+
+from planner.obstacles import Box, Cylinder, Sphere
+from planner.plan import plan
+from planner.scene import Scene
+from planner.subgoal3d import best_on_segment, candidates_extruded, first_face, paper_extruded
+
+
+def _scene(obstacles, start, goal, top=10.0, clearance=0.0):
+    return Scene.from_dict({"format": 1, "dim": 3, "bounds": {"min": [0, 0, 0], "max": [40, 40, top]},
+                            "start": start, "goal": goal, "vehicle": {"clearance": clearance},
+                            "obstacles": obstacles})
+
+
+def test_algorithm_41_first_face_and_nearest_foot_point():
+    # Fig. 7: S->F enters the face x = 8 at P = (8, 0, 1); the foot points on the face's edges (bar the
+    # bottom) are (8, +-2, 1) on the verticals at distance 2 and (8, 0, 4) on the top edge at distance 3.
+    box = Box((10.0, 0.0, 2.0), (4.0, 4.0, 4.0))
+    chain = paper_extruded(box, np.array([0.0, 0, 1]), np.array([20.0, 0, 1]), None, 0.0)
+    assert np.allclose(chain[0], [8, 2, 1]) or np.allclose(chain[0], [8, -2, 1])
+    # Nearer to the top: the top edge's foot point wins.
+    chain = paper_extruded(box, np.array([0.0, 0, 3]), np.array([20.0, 0, 3]), None, 0.0)
+    assert np.allclose(chain[0], [8, 0, 4])
+
+
+def test_eq7_face_parameter():
+    box = Box((10.0, 0.0, 2.0), (4.0, 4.0, 4.0))
+    from planner.subgoal3d import _faces
+    normals, offsets, _ = _faces(box.footprint, 0.0, 4.0)
+    face, t = first_face(normals, offsets, np.array([0.0, 0, 1]), np.array([20.0, 0, 1]))
+    assert t == pytest.approx(8 / 20)
+    assert np.allclose(normals[face], [-1, 0, 0])
+
+
+def test_theorem_41_optimum_on_edge():
+    a, b = np.array([0.0, 1, 0]), np.array([0.0, 1, 10])
+    s, f = np.array([-3.0, 0, 0]), np.array([3.0, 0, 6])
+    p = best_on_segment(a, b, s, f)
+    zs = np.linspace(0, 10, 2001)
+    lengths = [np.linalg.norm(s - [0, 1, z]) + np.linalg.norm([0, 1, z] - f) for z in zs]
+    assert p[2] == pytest.approx(zs[int(np.argmin(lengths))], abs=0.01)
+
+
+def test_candidates_include_both_sides_and_the_top():
+    box = Box((10.0, 0.0, 2.0), (4.0, 4.0, 4.0))
+    c = candidates_extruded(box, np.array([0.0, 0, 1]), np.array([20.0, 0, 1]), 0.1)
+    ys = sorted(round(p[1], 3) for p in c)
+    assert ys[0] < -2.0 and ys[-1] > 2.0
+    assert any(p[2] > 4.0 for p in c)
+
+
+def test_sphere_detour_matches_the_great_circle():
+    scene = _scene([{"type": "sphere", "center": [20, 20, 5], "radius": 3}], [5, 20, 5], [35, 20, 5], top=20)
+    r = plan(scene)
+    assert r.ok
+    d, rho = 15.0, 3.0
+    exact = 2 * math.sqrt(d * d - rho * rho) + rho * (math.pi - 2 * math.acos(rho / d))
+    assert exact <= r.length <= exact * 1.01
+
+
+def test_cylinder_detour_goes_round_when_it_is_tall():
+    scene = _scene([{"type": "cylinder", "base": [20, 20, -1], "radius": 3, "height": 30}], [5, 20, 2], [35, 20, 2])
+    r = plan(scene)
+    assert r.ok
+    d, rho = 15.0, 3.0
+    exact = 2 * math.sqrt(d * d - rho * rho) + rho * (math.pi - 2 * math.acos(rho / d))
+    assert exact <= r.length <= exact * 1.01
+    assert max(p[2] for p in r.path) < 3
+
+
+def test_low_box_is_flown_over_when_shorter():
+    box = {"type": "box", "center": [20, 20, 1], "size": [4, 30, 2]}
+    r = plan(_scene([box], [5, 20, 1], [35, 20, 1], top=10))
+    assert r.ok and max(p[2] for p in r.path) >= 2.0
+    assert r.length < 32
+
+
+def test_ceiling_forbids_fly_over():
+    box = {"type": "box", "center": [20, 20, 2], "size": [4, 30, 4]}
+    r = plan(_scene([box], [5, 20, 1], [35, 20, 1], top=4.0))
+    assert r.ok and max(p[2] for p in r.path) <= 4.0
+    assert max(abs(p[1] - 20) for p in r.path) >= 15.0  # round an end of the wall
