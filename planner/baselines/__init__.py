@@ -83,4 +83,15 @@ def visgraph(scene: Scene, world: CollisionWorld | None = None, **options) -> Pl
 
 METHODS: dict[str, Callable[..., PlanResult]] = {"apf": apf, "astar": astar, "ga": ga, "visgraph": visgraph}
 
+
+
+def _register() -> None:
+    from ..plan import register_method
+
+    for name, fn in METHODS.items():
+        register_method(name, fn)
+
+
+_register()
+
 __all__ = ["METHODS", "apf", "astar", "certify", "ga", "visgraph"]

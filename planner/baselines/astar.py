@@ -139,10 +139,16 @@ def plan_astar(scene: Scene, resolution: float = 1.0) -> PlanResult:
         return PlanResult.failure(Status.UNREACHABLE, f"no path on the {resolution:g}-unit grid", NAME,
                                   perf_counter() - t0, stats=PlanStats(expansions=expansions, extra=extra))
     pts = [grid.point_of(n) for n in compress(nodes)]
+    # The exact start and goal: prepended/appended off the lattice, replacing
+    # their (equal up to rounding) node otherwise.
     if start_leg:
         pts.insert(0, scene.start_point)
+    else:
+        pts[0] = scene.start_point
     if goal_leg:
         pts.append(scene.goal_point)
+    else:
+        pts[-1] = scene.goal_point
     elapsed = perf_counter() - t0
     checks = world[0].checks if world else 0
     return PlanResult.from_path(pts, NAME, elapsed,
