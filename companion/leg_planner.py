@@ -8,8 +8,9 @@ one small function so it follows the planner's API as that evolves.
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -57,16 +58,59 @@ def vehicle_limits(autopilot: Autopilot, params: Mapping[str, float], config: Li
     return derive_limits(vehicle_kind(autopilot, config), params, config)
 
 
+def acceptance_radius_m(params: Mapping[str, float]) -> float:
+    """How far before a waypoint the autopilot counts it reached and turns for the next one.
+
+    ArduPlane WP_RADIUS [m], ArduCopter WP_RADIUS_M [m] (4.7) or WPNAV_RADIUS [cm], PX4 NAV_ACC_RAD [m];
+    0 when none is present.
+    """
+    for name, scale in (("WP_RADIUS_M", 1.0), ("WPNAV_RADIUS", 0.01), ("WP_RADIUS", 1.0), ("NAV_ACC_RAD", 1.0)):
+        if name in params and math.isfinite(float(params[name])):
+            return abs(float(params[name])) * scale
+    return 0.0
+
+
+def corner_cut_m(acceptance_m: float, r1_m: float) -> float:
+    """How far inside a planned turn of radius R1 the vehicle flies when it turns `acceptance_m` early.
+
+    Waypoints on the planned arc that lie within the acceptance radius are
+    skipped, so the vehicle flies chords across the arc; it may switch up to
+    A before one waypoint and aim at one about A beyond it, so the bound is
+    the sagitta of a chord of sqrt(2) A: A^2 / (4 R1), twice that of a chord
+    of A (A / 2 when A >= 2 R1). The simulated ArduPlane (pure pursuit,
+    WP_RADIUS 90 m, R1 60 m) stays clear with it; A^2 / (8 R1) was not enough.
+    """
+    if acceptance_m <= 0 or r1_m <= 0:
+        return 0.0
+    if acceptance_m >= 2 * r1_m:
+        return acceptance_m / 2
+    return acceptance_m ** 2 / (4 * r1_m)
+
+
 @dataclass(frozen=True)
 class LegPlanner:
-    """Plans one leg at a time in `world` with the vehicle's turning radii; the `PlanLeg` mission.py calls."""
+    """Plans one leg at a time in `world` with the vehicle's turning radii; the `PlanLeg` mission.py calls.
+
+    `extra_clearance_m` widens the clearance for the path (the corner cut of
+    a vehicle that turns before its waypoints); a leg whose ends lie within
+    the widened clearance is planned with the fence's own clearance instead.
+    """
 
     world: FenceWorld
     r1_m: float
     r2_m: float
     method: str = "subgoal"
+    extra_clearance_m: float = 0.0
 
     def __call__(self, start: Sequence[float], goal: Sequence[float]) -> list[Point] | LegFailure:
+        if self.extra_clearance_m > 0:
+            wide = replace(self.world, clearance_m=self.world.clearance_m + self.extra_clearance_m)
+            if wide.violation(start) is None and wide.violation(goal) is None:
+                got = plan_leg(wide, start, goal, self.r1_m, self.r2_m, self.method)
+                if not isinstance(got, LegFailure):
+                    return got
+                log.info("leg with the widened clearance (+%.1f m): %s; planning with the fence's clearance",
+                         self.extra_clearance_m, got.reason)
         return plan_leg(self.world, start, goal, self.r1_m, self.r2_m, self.method)
 
 

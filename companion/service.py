@@ -32,7 +32,7 @@ from companion import report
 from companion.config import ServiceConfig
 from companion.fence import FenceError, FenceWorld, fence_to_world
 from companion.geodesy import GeoPoint
-from companion.leg_planner import LegPlanner, vehicle_limits
+from companion.leg_planner import LegPlanner, acceptance_radius_m, corner_cut_m, vehicle_limits
 from companion.limits import LimitsError, VehicleLimits
 from companion.mavlink.connection import ConnectConfig, Connection, connect
 from companion.mavlink.errors import LinkError
@@ -130,7 +130,8 @@ def plan_vehicle(snap: Snapshot, config: ServiceConfig, source: list[MissionItem
         world = fence_to_world(snap.fence, snap.home, snap.params, config.planning.margin_m,
                                circle_sagitta_m=config.planning.circle_sagitta_m)
         limits = vehicle_limits(snap.autopilot, snap.params, config.limits)
-        leg_planner = LegPlanner(world, limits.r1_m, limits.r2_m, config.planning.method)
+        cut = corner_cut_m(acceptance_radius_m(snap.params), limits.r1_m) if limits.kind.is_fixed_wing else 0.0
+        leg_planner = LegPlanner(world, limits.r1_m, limits.r2_m, config.planning.method, cut)
         planned = plan_mission(mission, snap.home, leg_planner)
     except FenceError as exc:
         raise PlanRefused(f"fence: {exc}") from exc
