@@ -20,6 +20,7 @@ reasons on vertices.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -105,67 +106,116 @@ def _cross(o: Array, a: Array, b: Array) -> Array:
     return (a[..., 0] - o[0]) * (b[..., 1] - o[1]) - (a[..., 1] - o[1]) * (b[..., 0] - o[0])
 
 
+@dataclass(frozen=True)
+class _Ring:
+    """A convex CCW polygon with its neighbour arrays, prepared once per hull.
+
+    The candidate functions run a few hundred times per plan on the same
+    hulls; precomputing the rolled arrays keeps each call to a handful of
+    vectorised operations instead of a Python loop over vertices.
+    """
+
+    poly: Array
+    nxt: Array  # poly[i + 1]
+    to_prev: Array  # poly[i - 1] - poly[i]
+    to_next: Array  # poly[i + 1] - poly[i]
+    prev_index: Array  # i - 1 (mod k)
+    centroid: Array
+
+    @classmethod
+    def of(cls, poly: Array) -> "_Ring":
+        poly = np.asarray(poly, float)
+        nxt = np.roll(poly, -1, axis=0)
+        prv = np.roll(poly, 1, axis=0)
+        k = len(poly)
+        return cls(poly, nxt, prv - poly, nxt - poly, (np.arange(k) - 1) % k, poly.mean(axis=0))
+
+
+@lru_cache(maxsize=65536)
+def _hull_ring(obstacle, margin: float) -> _Ring:
+    return _Ring.of(hull(obstacle, margin))
+
+
+def _tangents(ring: _Ring, s: Array, tol: float = 1e-12) -> list[int]:
+    d = ring.poly - s
+    dn = ring.nxt - s
+    side = d[:, 0] * dn[:, 1] - d[:, 1] * dn[:, 0]  # cross(v_i - s, v_{i+1} - s)
+    scale = tol * (1.0 + float(np.abs(d).max()) ** 2)
+    facing = side > scale
+    if facing.all():
+        return []  # s inside (every edge seen counter-clockwise)
+    # i is a tangent vertex where the edge before and the edge after face s differently.
+    return np.flatnonzero(facing[ring.prev_index] != facing).tolist()
+
+
 def tangent_indices(poly: Array, s: Array, tol: float = 1e-12) -> list[int]:
     """Vertices of the convex CCW polygon where a line from s touches it without entering.
 
     Empty when s lies inside the polygon.
     """
-    d = poly - s
-    side = d[:, 0] * np.roll(d[:, 1], -1) - d[:, 1] * np.roll(d[:, 0], -1)  # cross(v_i - s, v_{i+1} - s)
-    scale = tol * (1.0 + float(np.abs(d).max()) ** 2)
-    if np.all(side > scale):
-        return []  # s inside (every edge seen counter-clockwise)
-    prev_side = np.roll(side, 1)
-    # i is a tangent vertex where the edge before and the edge after face s differently.
-    idx = np.flatnonzero((prev_side > scale) != (side > scale))
-    return [int(i) for i in idx]
+    return _tangents(_Ring.of(poly), np.asarray(s, float), tol)
 
 
-def _leaves_towards(poly: Array, j: int, f: Array, sign: float) -> bool:
-    """From vertex j, the ray j -> f keeps the whole polygon on the side `sign` (no entering)."""
-    v = poly[j]
+def _leaving(ring: _Ring, f: Array) -> tuple[Array, Array]:
+    """Per vertex j: the ray j -> f keeps the polygon on its left (first) / right (second).
+
+    At a vertex with both neighbours on one side of the ray, the way on to f
+    does not enter the polygon: the wrap can stop there.
+    """
+    d = f - ring.poly
+    c1 = d[:, 0] * ring.to_prev[:, 1] - d[:, 1] * ring.to_prev[:, 0]  # cross(f - v, v_prev - v)
+    c2 = d[:, 0] * ring.to_next[:, 1] - d[:, 1] * ring.to_next[:, 0]  # cross(f - v, v_next - v)
+    scale = 1e-12 * (1.0 + np.abs(d).max(axis=1)) ** 2
+    left = (c1 >= -scale) & (c2 >= -scale)
+    right = (c1 <= scale) & (c2 <= scale)
+    return left, right
+
+
+def _wrap(ring: _Ring, s: Array, i_s: int, leaving: tuple[Array, Array]) -> Array:
+    """Hull vertices from tangent vertex i_s around the far side until f is in view."""
+    poly = ring.poly
     k = len(poly)
-    c1 = _cross(v, f, poly[(j - 1) % k])
-    c2 = _cross(v, f, poly[(j + 1) % k])
-    scale = 1e-12 * (1.0 + float(np.abs(f - v).max()) ** 2)
-    return bool(sign * c1 >= -scale and sign * c2 >= -scale)
+    ccw_turn = _cross(s, poly[i_s], ring.centroid) > 0  # obstacle on the left: go CCW
+    stop = leaving[0] if ccw_turn else leaving[1]
+    order = (i_s + (1 if ccw_turn else -1) * np.arange(k)) % k
+    found = np.flatnonzero(stop[order])
+    if found.size:
+        return poly[order[: found[0] + 1]]
+    return poly[np.append(order, i_s)]  # f never comes into view: once round
 
 
 def wrap_chain(poly: Array, s: Array, f: Array, i_s: int) -> Array:
     """Hull vertices from tangent vertex i_s around the far side until f is in view."""
+    ring = _Ring.of(poly)
+    return _wrap(ring, np.asarray(s, float), i_s, _leaving(ring, np.asarray(f, float)))
+
+
+def _ring_candidates(ring: _Ring, s: Array, f: Array) -> list[Array]:
+    poly = ring.poly
+    tangents = _tangents(ring, s)
+    if not tangents:
+        return [p.copy() for p in poly]
+    leaving = _leaving(ring, f)
     k = len(poly)
-    centroid = poly.mean(axis=0)
-    sign = 1.0 if _cross(s, poly[i_s], centroid) > 0 else -1.0  # obstacle on the left: go CCW
-    step = 1 if sign > 0 else -1
-    chain = [i_s]
-    j = i_s
-    for _ in range(k):
-        if _leaves_towards(poly, j, f, sign):
-            break
-        j = (j + step) % k
-        chain.append(j)
-    return poly[chain]
+    out = []
+    for i in tangents:
+        dx, dy = poly[i, 0] - s[0], poly[i, 1] - s[1]
+        if dx * dx + dy * dy <= 1e-24:  # s is this vertex: go on to its neighbours
+            for j in ((i - 1) % k, (i + 1) % k):
+                out.append(_wrap(ring, s, j, leaving))
+        else:
+            out.append(_wrap(ring, s, i, leaving))
+    return out
 
 
 def polygon_candidates(poly: Array, s: Array, f: Array) -> list[Array]:
     """Both ways around a hull polygon as chains; every vertex when s is inside it."""
-    tangents = tangent_indices(poly, s)
-    if not tangents:
-        return [p.copy() for p in poly]
-    near = np.linalg.norm(poly - s, axis=1) > 1e-12
-    out = []
-    for i in tangents:
-        if not near[i]:  # s is this vertex: go on to its neighbours
-            for j in ((i - 1) % len(poly), (i + 1) % len(poly)):
-                out.append(wrap_chain(poly, s, f, j))
-        else:
-            out.append(wrap_chain(poly, s, f, i))
-    return out
+    return _ring_candidates(_Ring.of(poly), np.asarray(s, float), np.asarray(f, float))
 
 
 def candidates_2d(obstacle, s: Array, f: Array, margin: float) -> list[Array]:
     """Search alternatives: both ways around the obstacle's hull, as chains."""
-    return polygon_candidates(hull(obstacle, margin), s[:2], f[:2])
+    return _ring_candidates(_hull_ring(obstacle, float(margin)), s[:2], f[:2])
 
 
 # ---------------------------------------------------------------- the paper's rules
