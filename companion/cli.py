@@ -153,6 +153,14 @@ async def run_plan_command(args: argparse.Namespace) -> int:
                                   vehicle_type=vehicle.autopilot.vehicle_type)
                 plans.save_plan(plan, args.file)
                 print(f"{kind}: {len(items)} items saved to {args.file}", file=sys.stderr)
+        elif args.action == "upload" and kind == "mission":  # in-place writes: back up, verify, restore
+            from companion.upload import upload_verified as upload_mission_verified
+
+            result = await upload_mission_verified(vehicle.mission, items, backup_dir="geoplan-backups")
+            if not result.ok:
+                raise CliError(f"mission: {result.status.value}: {result.detail} (backup {result.backup_path})")
+            print(f"mission: {len(result.stored)} items uploaded and verified (previous mission backed up to "
+                  f"{result.backup_path})", file=sys.stderr)
         elif args.action == "upload":
             outcome = await upload_verified(vehicle.mission, items, mission_type)
             print(f"{kind}: {len(outcome.stored)} items uploaded and verified", file=sys.stderr)
