@@ -74,6 +74,9 @@ class CollisionWorld:
         if self._objects:
             self._manager.registerObjects(self._objects)
         self._manager.setup()
+        # Every shape with an exact entry: first_hit needs no fcl query (see _first_hit_exact).
+        self._all_exact = all(getattr(o, "segment_entry", None) is not None for o in self.obstacles)
+        self._boxes: tuple[Array, Array] | None = None
 
     @classmethod
     def from_scene(cls, scene) -> "CollisionWorld":
@@ -146,11 +149,14 @@ class CollisionWorld:
         ``segment_entry(a, b, margin)`` (circles, spheres, 2D polygons) answer
         analytically; the others are refined by sampling in the order in which
         the segment reaches their bounding boxes, stopping once no box starts
-        before the best entry found.
+        before the best entry found. When every obstacle has an exact entry
+        (all 2D shapes, spheres) no fcl query is needed: see `_first_hit_exact`.
         """
         c = self.clearance if clearance is None else clearance
         a = np.asarray(a, float)
         b = np.asarray(b, float)
+        if self._all_exact:
+            return self._first_hit_exact(a, b, c)
         spans = []
         for index in self._segment_query(a, b, clearance, False):
             obstacle = self.obstacles[index]
@@ -174,6 +180,57 @@ class CollisionWorld:
                 t = entry_parameter(self.obstacles[index], a, b, c, t0, t1)
             if t is not None and (best is None or t < best.t):
                 best = Hit(index, t, a + t * (b - a))
+        return best
+
+
+    def _aabbs(self) -> tuple[Array, Array]:
+        """Every obstacle's bounding box as two (n, d) arrays, built on first use."""
+        if self._boxes is None:
+            boxes = [o.aabb() for o in self.obstacles]
+            lo = np.array([bx[0][: self.dim] for bx in boxes], float).reshape(len(boxes), -1)
+            hi = np.array([bx[1][: self.dim] for bx in boxes], float).reshape(len(boxes), -1)
+            self._boxes = (lo, hi)
+        return self._boxes
+
+    def _first_hit_exact(self, a: Array, b: Array, c: float) -> Hit | None:
+        """first_hit from the shapes' exact entries, candidates from a vectorised slab test.
+
+        An fcl broadphase query with every contact costs up to a millisecond
+        on a long segment through 1000 obstacles, and its answer was only a
+        filter: the exact entries decide. Testing the segment against every
+        grown bounding box at once in numpy and asking the shapes in order
+        of box entry gives the same first hit (or an earlier one, never a
+        later or missing one: a shape the exact entry says is entered lies
+        in its grown box). The returned path is still certified by fcl.
+        """
+        self.checks += 1
+        if not self.obstacles:
+            return None
+        lo, hi = self._aabbs()
+        n, dim = lo.shape
+        a = a[:dim]
+        b = b[:dim]
+        d = b - a
+        pad = c + 1e-9 * (1.0 + float(np.abs(a).max()) + float(np.abs(d).max()))
+        t0 = np.zeros(n)
+        t1 = np.ones(n)
+        for k in range(dim):
+            if abs(d[k]) < 1e-15:
+                outside = (a[k] < lo[:, k] - pad) | (a[k] > hi[:, k] + pad)
+                t1[outside] = -1.0
+                continue
+            u = (lo[:, k] - pad - a[k]) / d[k]
+            v = (hi[:, k] + pad - a[k]) / d[k]
+            np.maximum(t0, np.minimum(u, v), out=t0)
+            np.minimum(t1, np.maximum(u, v), out=t1)
+        crossed = np.flatnonzero(t0 <= t1)
+        best: Hit | None = None
+        for index in crossed[np.argsort(t0[crossed], kind="stable")].tolist():
+            if best is not None and t0[index] > best.t:
+                break
+            t = self.obstacles[index].segment_entry(a, b, c)
+            if t is not None and (best is None or t < best.t):
+                best = Hit(index, t, a + t * d)
         return best
 
 
