@@ -58,12 +58,12 @@ def star_polygons(draw):
     pts = np.array([[r * math.cos(a), r * math.sin(a)] for a, r in zip(angles, radii)])
     if grid:
         pts = np.round(pts)
-    poly = Polygon(pts)
     keep = [k for k in range(len(pts)) if not np.array_equal(pts[k], pts[k - 1])]
     pts = pts[keep]
-    poly = Polygon(pts)
     from hypothesis import assume
-    assume(len(pts) >= 3 and poly.is_valid and poly.area > 1.0)
+    assume(len(pts) >= 3)  # rounding to the grid can merge vertices
+    poly = Polygon(pts)
+    assume(poly.is_valid and poly.area > 1.0)
     assume(len({tuple(p) for p in pts}) == len(pts))
     return pts
 
