@@ -125,8 +125,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--methods", nargs="+", default=list(DEFAULT_METHODS))
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--dim", type=int, choices=(2, 3), action="append", help="only scenes of this dimension")
-    ap.add_argument("--out", help="also write the table to this file")
+    ap.add_argument("--out", help="also write the table to this file (with --paper: the folder, default the repository's docs/)")
+    ap.add_argument("--paper", action="store_true",
+                    help="regenerate docs/results.md: the paper's four scenes with every method, "
+                         "its figures and the scaling study (planner/results_doc.py)")
     args = ap.parse_args(argv)
+    if args.paper:
+        from .results_doc import write_results
+
+        write_results(Path(args.out) if args.out else None, repeat=args.repeat,
+                      command="planner bench --paper" + (f" --repeat {args.repeat}" if args.repeat != 5 else ""))
+        return 0
     paths = expand_paths(args.scenes) if args.scenes else default_scene_paths()
     rows = run(paths, args.methods, args.repeat, dims=args.dim)
     table = format_table(rows)
