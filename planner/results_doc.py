@@ -146,6 +146,23 @@ def all_methods_table(rows: Sequence[BenchRow]) -> str:
     return "\n".join(lines)
 
 
+def baseline_parameters() -> list[str]:
+    """The defaults each baseline ran with, read from the functions themselves."""
+    import inspect
+
+    from .baselines.apf import plan_apf
+    from .baselines.astar import plan_astar
+    from .baselines.ga import plan_ga
+    from .baselines.visgraph import plan_visgraph
+
+    out = []
+    for name, fn in (("apf", plan_apf), ("astar", plan_astar), ("ga", plan_ga), ("visgraph", plan_visgraph)):
+        params = [f"{p.name}={p.default!r}" for p in inspect.signature(fn).parameters.values()
+                  if p.default is not inspect.Parameter.empty]
+        out.append(f"`{name}`: {', '.join(params)} (`{fn.__module__}`)")
+    return out
+
+
 def _figures(rows: Sequence[BenchRow], img: Path) -> list[tuple[str, str]]:
     """One comparison PNG per paper case (re-planned once, outside the timing)."""
     from .results_figures import comparison_figure
@@ -228,6 +245,10 @@ def _markdown(rows, comparison, checks, figures, fits, repeat, scaling_repeat, c
         "a reference slightly above the true optimum.",
         "",
         all_methods_table(rows),
+        "",
+        "Baselines ran with their defaults:",
+        "",
+        *[f"- {p}" for p in baseline_parameters()],
         "",
         "## Figures",
         "",
