@@ -68,7 +68,7 @@ PLANE = Profile(
     tuple(_COMMON[:2] + [
         ("ROLL_LIMIT_DEG", 45.0, F), ("PTCH_LIM_MAX_DEG", 20.0, F), ("PTCH_LIM_MIN_DEG", -25.0, F),
         ("AIRSPEED_CRUISE", 22.0, F), ("AIRSPEED_MIN", 12, I16), ("AIRSPEED_MAX", 30, I16),
-        ("TECS_CLMB_MAX", 5.0, F), ("TECS_SINK_MAX", 5.0, F), ("WP_RADIUS", 90, I16), ("WP_LOITER_RAD", 60, I16),
+        ("TECS_CLMB_MAX", 5.0, F), ("TECS_SINK_MAX", 5.0, F), ("TECS_VERT_ACC", 7.0, F), ("WP_RADIUS", 90, I16), ("WP_LOITER_RAD", 60, I16),
     ] + _FENCE),
     custom_mode_auto=10,
 )
@@ -78,7 +78,7 @@ PLANE_LEGACY = Profile(  # ArduPlane before 4.5: centidegrees and cm/s
     tuple(_COMMON[:2] + [
         ("LIM_ROLL_CD", 4500, I16), ("LIM_PITCH_MAX", 2000, I16), ("LIM_PITCH_MIN", -2500, I16),
         ("TRIM_ARSPD_CM", 2200, I32), ("ARSPD_FBW_MIN", 12, I16), ("ARSPD_FBW_MAX", 30, I16),
-        ("TECS_CLMB_MAX", 5.0, F), ("TECS_SINK_MAX", 5.0, F), ("WP_RADIUS", 90, I16), ("WP_LOITER_RAD", 60, I16),
+        ("TECS_CLMB_MAX", 5.0, F), ("TECS_SINK_MAX", 5.0, F), ("TECS_VERT_ACC", 7.0, F), ("WP_RADIUS", 90, I16), ("WP_LOITER_RAD", 60, I16),
     ] + _FENCE),
     custom_mode_auto=10,
 )
