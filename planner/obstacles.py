@@ -74,6 +74,42 @@ def _ball_entry(a: Array, b: Array, center, radius: float) -> float | None:
     return t if t <= 1.0 else None
 
 
+def _refine_entry(obstacle, a: Array, b: Array, margin: float, t0: float, t1: float) -> float | None:
+    """The entry into the obstacle grown by `margin`, given [t0, t1] from a shape that contains it.
+
+    When the bracketing shape's entry point is already within `margin` of the
+    obstacle (a face entry, the common case) it is the exact answer; in a
+    corner's rounded part the entry is found by sampling inside the bracket
+    (`collision.entry_parameter`, which errs early, never late).
+    """
+    p = a + t0 * (b - a)
+    if margin <= 0.0 or obstacle.distance(p) <= margin * (1.0 + 1e-9) + 1e-12:
+        return t0
+    from .collision import entry_parameter  # the sampled refinement lives with the world
+
+    return entry_parameter(obstacle, a, b, margin, t0, t1)
+
+
+def _interval_from_breaks(inside, breaks) -> tuple[float, float] | None:
+    """[first, last] of the breakpoints in [0, 1] where the convex set test `inside(t)` holds."""
+    ts = sorted(t for t in breaks if 0.0 <= t <= 1.0)
+    hits = [t for t in ts if inside(t)]
+    if not hits:
+        return None
+    return hits[0], hits[-1]
+
+
+def _quadratic_roots(qa: float, qb: float, qc: float) -> list[float]:
+    """Real roots of qa t^2 + qb t + qc (qb is the full linear coefficient)."""
+    if abs(qa) < 1e-18:
+        return [] if abs(qb) < 1e-18 else [-qc / qb]
+    disc = qb * qb - 4.0 * qa * qc
+    if disc < 0.0:
+        return []
+    r = math.sqrt(disc)
+    return [(-qb - r) / (2.0 * qa), (-qb + r) / (2.0 * qa)]
+
+
 class _Base:
     dim: ClassVar[int]
     kind: ClassVar[str]
@@ -285,19 +321,84 @@ class Ellipse(_Base):
         """First t in [0, 1] where a -> b comes within `margin` of the ellipse.
 
         Exact for margin 0 (a quadratic in the ellipse's frame). With a margin
-        the grown ellipse is no ellipse: the entry is bracketed by the
-        ellipse scaled by 1 + margin / min(axes), which contains it, and found
-        by sampling inside that bracket.
+        the grown ellipse is no ellipse: segments missing the ellipse scaled
+        by 1 + margin / min(axes), which contains it, are rejected at once,
+        the others are answered by `grown_entry`.
         """
         if margin <= 0.0:
             span = self._scaled_span(a, b, 1.0)
             return None if span is None else span[0]
-        span = self._scaled_span(a, b, 1.0 + margin / min(self.axes))
-        if span is None:
+        if self._scaled_span(a, b, 1.0 + margin / min(self.axes)) is None:
             return None
-        from .collision import entry_parameter  # the sampled refinement lives with the world
+        return self.grown_entry(a, b, margin)
 
-        return entry_parameter(self, np.asarray(a, float)[:2], np.asarray(b, float)[:2], margin, span[0], span[1])
+    def grown_entry(self, a: Array, b: Array, margin: float) -> float | None:
+        """Exact first t in [0, 1] where a -> b comes within `margin` (> 0) of the ellipse.
+
+        The grown boundary is parametrised by its outward normal u (the point
+        with normal u is the ellipse's A^2 u / |A u| plus margin * u). The
+        signed height of that point above the line a b falls monotonically
+        while u turns from the line's left normal, through the direction
+        facing a, to its right normal; its root on that half turn is where
+        the line enters (the other half turn gives the exit). Each root is
+        bracketed, so a bracketing secant (Illinois) finds it to rounding
+        in about ten steps of plain float arithmetic, where sampling the
+        signed distance cost milliseconds.
+        """
+        ea, eb = float(self.axes[0]), float(self.axes[1])
+        ct, st = float(self.rotation[0, 0]), float(self.rotation[1, 0])
+        cx, cy = float(self.center[0]), float(self.center[1])
+        ax, ay = float(a[0]) - cx, float(a[1]) - cy
+        bx, by = float(b[0]) - cx, float(b[1]) - cy
+        lax, lay = ax * ct + ay * st, -ax * st + ay * ct  # a and b in the ellipse frame
+        dx, dy = (bx * ct + by * st) - lax, (-bx * st + by * ct) - lay
+        length = math.hypot(dx, dy)
+        if length < 1e-15:
+            return 0.0 if self.distance(np.asarray(a, float)[:2]) <= margin else None
+        ex, ey = dx / length, dy / length  # along the segment
+        px, py = -ey, ex  # its left normal
+        tol = 1e-13 * (max(ea, eb) + margin + math.hypot(lax, lay))
+
+        def point(psi: float) -> tuple[float, float, float]:
+            """Height above the line, and the point, of the boundary with normal cos(psi) p - sin(psi) e."""
+            c, s = math.cos(psi), math.sin(psi)
+            ux, uy = c * px - s * ex, c * py - s * ey
+            w = math.hypot(ea * ux, eb * uy)
+            x, y = (ea * ea / w + margin) * ux, (eb * eb / w + margin) * uy
+            return (x - lax) * px + (y - lay) * py, x, y
+
+        h_left, h_right = point(0.0)[0], point(math.pi)[0]
+        if h_left < 0.0 or h_right > 0.0:
+            return None  # the line passes beside the grown ellipse
+
+        def crossing(lo: float, f_lo: float, hi: float, f_hi: float) -> float:
+            """t along a -> b where the boundary meets the line, between normals lo (above) and hi (below)."""
+            x = y = 0.0
+            last = 0
+            for _ in range(100):
+                mid = 0.5 * (lo + hi) if f_lo == f_hi else (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+                h, x, y = point(mid)
+                if abs(h) <= tol or abs(hi - lo) < 1e-15:
+                    break
+                if h > 0.0:
+                    lo, f_lo = mid, h
+                    if last > 0:
+                        f_hi *= 0.5  # Illinois: the other end has stayed twice, pull it in
+                    last = 1
+                else:
+                    hi, f_hi = mid, h
+                    if last < 0:
+                        f_lo *= 0.5
+                    last = -1
+            return ((x - lax) * ex + (y - lay) * ey) / length
+
+        t_in = crossing(0.0, h_left, math.pi, h_right)  # normals facing a: the entry
+        if t_in > 1.0:
+            return None
+        if t_in >= 0.0:
+            return t_in
+        t_out = crossing(2.0 * math.pi, h_left, math.pi, h_right)  # normals facing b: the exit
+        return 0.0 if t_out >= 0.0 else None  # a inside, or the ellipse lies behind a
 
     def to_dict(self) -> dict:
         return {"type": self.kind, "center": list(self.center), "axes": list(self.axes), "yaw": self.yaw}
@@ -328,6 +429,53 @@ class _Extruded3D(_Base):
     def fcl_geometry(self) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
         zlo, zhi = self.z_range
         return _convex_prism(self.footprint, zlo, zhi), fcl.Transform()
+
+    @cached_property
+    def _half_planes3(self) -> tuple[tuple[float, float, float], ...]:
+        """(nx, ny, h) per footprint edge: outward unit normal, n . x <= h inside."""
+        v = self.footprint
+        out = []
+        for i in range(len(v)):
+            x0, y0 = float(v[i, 0]), float(v[i, 1])
+            x1, y1 = float(v[(i + 1) % len(v), 0]), float(v[(i + 1) % len(v), 1])
+            ex, ey = x1 - x0, y1 - y0
+            n = math.hypot(ex, ey)
+            nx, ny = ey / n, -ex / n
+            out.append((nx, ny, nx * x0 + ny * y0))
+        return tuple(out)
+
+    def segment_entry(self, a: Array, b: Array, margin: float) -> float | None:
+        """First t in [0, 1] where a -> b comes within `margin` of the solid.
+
+        Slab clipping against the footprint's half-planes and the heights, all
+        pushed out by `margin` (a mitred solid containing the grown one): exact
+        where the entry is on a face, refined inside the bracket where it is
+        on a rounded edge or corner.
+        """
+        a = np.asarray(a, float)
+        b = np.asarray(b, float)
+        ax, ay, az = float(a[0]), float(a[1]), float(a[2])
+        dx, dy, dz = float(b[0]) - ax, float(b[1]) - ay, float(b[2]) - az
+        zlo, zhi = self.z_range
+        t0, t1 = 0.0, 1.0
+        planes = [(nx, ny, 0.0, h) for nx, ny, h in self._half_planes3]
+        planes += [(0.0, 0.0, 1.0, zhi), (0.0, 0.0, -1.0, -zlo)]
+        for nx, ny, nz, h in planes:
+            num = h + margin - (nx * ax + ny * ay + nz * az)
+            den = nx * dx + ny * dy + nz * dz
+            if abs(den) < 1e-300:
+                if num < 0.0:
+                    return None
+                continue
+            t = num / den
+            if den < 0.0:
+                if t > t0:
+                    t0 = t
+            elif t < t1:
+                t1 = t
+            if t0 > t1:
+                return None
+        return _refine_entry(self, a, b, margin, t0, t1)
 
     @property
     def z_range(self) -> tuple[float, float]:  # pragma: no cover - interface
@@ -436,6 +584,30 @@ class Ellipsoid(_Base):
     def fcl_geometry(self) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
         return fcl.Ellipsoid(*self.axes), fcl.Transform(self.rotation, np.asarray(self.center, float))
 
+    def segment_entry(self, a: Array, b: Array, margin: float) -> float | None:
+        """First t in [0, 1] where a -> b comes within `margin` of the ellipsoid.
+
+        Bracketed by the ellipsoid with its axes times 1 + margin / min(axes)
+        (a quadratic; it contains the grown solid and is the solid for margin
+        0), refined by sampling inside the bracket.
+        """
+        a = np.asarray(a, float)
+        b = np.asarray(b, float)
+        scale = 1.0 + margin / min(self.axes)
+        axes = np.asarray(self.axes, float) * scale
+        la, lb = self.to_local(np.stack([a, b])) / axes
+        d = lb - la
+        qa, qb, qc = float(d @ d), 2.0 * float(la @ d), float(la @ la) - 1.0
+        breaks = [0.0, 1.0] + _quadratic_roots(qa, qb, qc)
+        span = _interval_from_breaks(lambda t: float(np.sum((la + t * d) ** 2)) <= 1.0 + 1e-9, breaks)
+        if span is None:
+            return None
+        if margin <= 0.0:
+            return span[0]
+        from .collision import entry_parameter
+
+        return entry_parameter(self, a, b, margin, span[0], span[1])
+
     def to_dict(self) -> dict:
         return {"type": self.kind, "center": list(self.center), "axes": list(self.axes), "yaw": self.yaw}
 
@@ -466,6 +638,35 @@ class Cylinder(_Base):
     def fcl_geometry(self) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
         x, y, z = self.base
         return fcl.Cylinder(self.radius, self.height), fcl.Transform(np.array([x, y, z + self.height / 2]))
+
+    def segment_entry(self, a: Array, b: Array, margin: float) -> float | None:
+        """First t in [0, 1] where a -> b comes within `margin` of the cylinder.
+
+        The infinite cylinder of radius + margin cut by the heights +- margin
+        (contains the grown solid; exact on the side and the discs), refined
+        inside that bracket on the rounded rims.
+        """
+        a = np.asarray(a, float)
+        b = np.asarray(b, float)
+        cx, cy, zb = (float(v) for v in self.base)
+        fx, fy, fz = float(a[0]) - cx, float(a[1]) - cy, float(a[2]) - zb
+        dx, dy, dz = float(b[0]) - float(a[0]), float(b[1]) - float(a[1]), float(b[2]) - float(a[2])
+        rr = self.radius + margin
+        zlo, zhi = -margin, self.height + margin
+        tol = 1e-9 * (1.0 + rr + self.height)
+        breaks = [0.0, 1.0]
+        breaks += _quadratic_roots(dx * dx + dy * dy, 2.0 * (fx * dx + fy * dy), fx * fx + fy * fy - rr * rr)
+        if abs(dz) > 1e-300:
+            breaks += [(zlo - fz) / dz, (zhi - fz) / dz]
+
+        def inside(t: float) -> bool:
+            x, y, z = fx + t * dx, fy + t * dy, fz + t * dz
+            return x * x + y * y <= (rr + tol) ** 2 and zlo - tol <= z <= zhi + tol
+
+        span = _interval_from_breaks(inside, breaks)
+        if span is None:
+            return None
+        return _refine_entry(self, a, b, margin, span[0], span[1])
 
     def to_dict(self) -> dict:
         return {"type": self.kind, "base": list(self.base), "radius": self.radius, "height": self.height}
@@ -509,6 +710,42 @@ class Cone(_Base):
         # fcl's cone is centred on its axis with the apex at +height/2.
         x, y, z = self.base
         return fcl.Cone(self.radius, self.height), fcl.Transform(np.array([x, y, z + self.height / 2]))
+
+    def segment_entry(self, a: Array, b: Array, margin: float) -> float | None:
+        """First t in [0, 1] where a -> b comes within `margin` of the cone.
+
+        The meridian triangle's base and slanted side pushed out by `margin`
+        bound a larger cone cut by a plane (it contains the grown solid, and
+        is the cone itself for margin 0); the line meets it where a quadratic
+        changes sign. Refined inside that bracket on the rounded rim and apex.
+        """
+        a = np.asarray(a, float)
+        b = np.asarray(b, float)
+        cx, cy, zb = (float(v) for v in self.base)
+        R, H = float(self.radius), float(self.height)
+        L = math.hypot(R, H)
+        k = R / H
+        z_apex = H + margin * L / R  # apex of the offset side, above the base
+        fx, fy, fz = float(a[0]) - cx, float(a[1]) - cy, float(a[2]) - zb
+        dx, dy, dz = float(b[0]) - float(a[0]), float(b[1]) - float(a[1]), float(b[2]) - float(a[2])
+        w0 = z_apex - fz  # w(t) = w0 - dz t, height below the offset apex
+        tol = 1e-9 * (1.0 + R + H)
+        breaks = [0.0, 1.0]
+        breaks += _quadratic_roots(dx * dx + dy * dy - k * k * dz * dz,
+                                   2.0 * (fx * dx + fy * dy + k * k * w0 * dz),
+                                   fx * fx + fy * fy - k * k * w0 * w0)
+        if abs(dz) > 1e-300:
+            breaks += [w0 / dz, (-margin - fz) / dz]
+
+        def inside(t: float) -> bool:
+            x, y, z = fx + t * dx, fy + t * dy, fz + t * dz
+            w = w0 - dz * t
+            return w >= -tol and z >= -margin - tol and math.sqrt(x * x + y * y) <= k * max(w, 0.0) + tol
+
+        span = _interval_from_breaks(inside, breaks)
+        if span is None:
+            return None
+        return _refine_entry(self, a, b, margin, span[0], span[1])
 
     def to_dict(self) -> dict:
         return {"type": self.kind, "base": list(self.base), "radius": self.radius, "height": self.height}
