@@ -248,9 +248,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    # argparse gives an optional positional (FILE) its empty value when options
+    # stand between it and the action (`mission upload --connect URL FILE`).
+    if len(extra) == 1 and not extra[0].startswith("-") and getattr(args, "file", "") is None:
+        args.file = Path(extra[0])
+    elif extra:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
     handler: Handler = args.handler
     try:
         return asyncio.run(handler(args))
