@@ -21,6 +21,8 @@ from companion.mission import LegFailure, PlanLeg
 
 log = logging.getLogger("geoplan.plan")
 
+WIDEN_RETRIES = (1.0, 1.1, 1.25)  # of the extra clearance, tried in turn before the fence's own clearance
+
 Point = tuple[float, float, float]
 
 _FIXED_WING_TYPES = frozenset(getattr(mavlink, name) for name in (
@@ -104,13 +106,17 @@ class LegPlanner:
 
     def __call__(self, start: Sequence[float], goal: Sequence[float]) -> list[Point] | LegFailure:
         if self.extra_clearance_m > 0:
-            wide = replace(self.world, clearance_m=self.world.clearance_m + self.extra_clearance_m)
-            if wide.violation(start) is None and wide.violation(goal) is None:
+            got: list[Point] | LegFailure = LegFailure("a leg end lies within the widened clearance")
+            for scale in WIDEN_RETRIES:  # a slightly wider clearance where the search fails on a degenerate case
+                extra = self.extra_clearance_m * scale
+                wide = replace(self.world, clearance_m=self.world.clearance_m + extra)
+                if wide.violation(start) is not None or wide.violation(goal) is not None:
+                    break
                 got = plan_leg(wide, start, goal, self.r1_m, self.r2_m, self.method)
                 if not isinstance(got, LegFailure):
                     return got
-                log.info("leg with the widened clearance (+%.1f m): %s; planning with the fence's clearance",
-                         self.extra_clearance_m, got.reason)
+                log.info("leg with the widened clearance (+%.1f m): %s", extra, got.reason)
+            log.info("leg: planning with the fence's clearance (%s)", got.reason)
         return plan_leg(self.world, start, goal, self.r1_m, self.r2_m, self.method)
 
 

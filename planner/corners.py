@@ -39,6 +39,7 @@ import numpy as np
 
 Array = np.ndarray
 MAX_STEP_DEG = 4.0  # per plane; a corner turning in both stays under 10 degrees per waypoint
+SPARSE_MAX_TURN_DEG = 60.0  # an arc's autopilot waypoints (FlyablePath.sparse) are at most this far apart
 RADIUS_PAD = 1.005  # arcs are flown a little wider than the limit, absorbing chord/arc rounding
 PROFILE_PAD = 1.02
 Replan = Callable[[float], Optional[Array]]
@@ -72,6 +73,8 @@ class FlyablePath:
     fixes: tuple[str, ...]  # per interior corner of `polyline`: "arc", "pushed", "early", ...
     length: float
     replanned: bool = False
+    sparse: Optional[Array] = None  # (k, d): the autopilot's waypoints, a subset of `waypoints`; see sparse_waypoints
+
 
     @property
     def turn_starts(self) -> Array:
@@ -80,9 +83,12 @@ class FlyablePath:
 
     def extra(self) -> dict:
         """Fields for PlanResult.extra / the CLI's JSON."""
-        return {"arcs": [a.to_json() for a in self.arcs],
-                "turn_starts": [list(map(float, p)) for p in self.turn_starts],
-                "corner_fixes": list(self.fixes), "replanned": self.replanned}
+        out = {"arcs": [a.to_json() for a in self.arcs],
+               "turn_starts": [list(map(float, p)) for p in self.turn_starts],
+               "corner_fixes": list(self.fixes), "replanned": self.replanned}
+        if self.sparse is not None:
+            out["waypoints"] = [list(map(float, p)) for p in self.sparse]
+        return out
 
 
 @dataclass(frozen=True)
@@ -426,6 +432,93 @@ def _arcs(curve: _Curve, poly: Array) -> tuple[Arc, ...]:
     return tuple(sorted(out, key=lambda a: a.corner))
 
 
+def sparse_waypoints(curve: _Curve, world, max_turn_deg: float = SPARSE_MAX_TURN_DEG) -> Array:
+    """The few waypoints an autopilot needs to fly `curve` (start, corners, goal).
+
+    Each ground-track arc (radius R, angle theta) is split into n =
+    ceil(theta / max_turn_deg) equal pieces of angle phi and stands for the
+    n vertices of its tangent polygon: where the tangents at the pieces' ends
+    meet, R / cos(phi / 2) from the centre at each piece's middle angle. A
+    vehicle that turns at radius R from the straight line into each vertex
+    flies the arc itself (the tangent length R tan(phi / 2) is half a side),
+    the straight lines between vertices run along the path's own lines and
+    the arcs' tangents, and three consecutive vertices lie on a circle of
+    radius R / cos(phi / 2) >= R. With n = 1 the vertex is the (fixed)
+    corner. The altitude of a vertex is the path's at the piece's middle;
+    between vertices it goes linearly. When a straight line between
+    vertices does not keep the world's clearance, the arcs' own samples are
+    kept instead (`_sparse_samples`).
+    """
+    pts = curve.points
+    m = len(pts)
+    if m <= 2:
+        return pts.copy()
+    g = curve.ground
+    h = curve.h_arc
+    limit = math.radians(max_turn_deg)
+    out = [pts[0]]
+    k = 0
+    while k < m - 1:
+        gi = int(h[k])
+        if gi < 0:
+            k += 1
+            continue
+        j = k
+        while j < m - 1 and int(h[j]) == gi:
+            j += 1
+        # Chords k..j-1 lie on the arc of ground vertex gi: samples k..j.
+        c = g.centers[gi]
+        ang = np.unwrap(np.arctan2(pts[k:j + 1, 1] - c[1], pts[k:j + 1, 0] - c[0]))
+        total = float(ang[-1] - ang[0])
+        n = max(1, math.ceil(abs(total) / limit - 1e-9))
+        phi = total / n
+        mids = ang[0] + phi * (np.arange(n) + 0.5)
+        dist = g.radius / math.cos(abs(phi) / 2)
+        order = np.argsort(ang) if total < 0 else slice(None)
+        for a in mids:
+            xy = c + dist * np.array([math.cos(a), math.sin(a)])
+            if pts.shape[1] == 3:
+                zs = pts[k:j + 1, 2]
+                z = float(np.interp(a, ang[order], zs[order]))
+                out.append(np.array([xy[0], xy[1], z]))
+            else:
+                out.append(xy)
+        k = j
+    out.append(pts[-1])
+    sparse = np.array(out)
+    if all(world.segment_free(a, b, clearance=world.clearance) for a, b in zip(sparse[:-1], sparse[1:])):
+        return sparse
+    return _sparse_samples(curve, world, max_turn_deg)
+
+
+def _sparse_samples(curve: _Curve, world, max_turn_deg: float) -> Array:
+    """A subset of the samples: arc ends, and arc samples (by halving) until the chords keep the clearance."""
+    pts = curve.points
+    m = len(pts)
+    key = list(zip(curve.h_arc.tolist(), curve.v_arc.tolist()))
+    must = [0] + [k for k in range(1, m - 1) if key[k - 1] != key[k]] + [m - 1]
+    d = np.diff(pts[:, :2], axis=0)
+    heading = np.arctan2(d[:, 1], d[:, 0])
+    turn = np.abs((np.diff(heading) + math.pi) % (2 * math.pi) - math.pi)  # at samples 1..m-2
+    cum = np.concatenate([[0.0], np.cumsum(turn)])  # ground-track turn from chord 0 to chord k
+    limit = math.radians(max_turn_deg)
+    keep: set[int] = set(must)
+
+    def split(i: int, j: int) -> None:
+        if j - i < 2:
+            return
+        if cum[j - 1] - cum[i] <= limit + 1e-9 and world.segment_free(pts[i], pts[j], clearance=world.clearance):
+            return
+        mid = (i + j) // 2
+        keep.add(mid)
+        split(i, mid)
+        split(mid, j)
+
+    for i, j in zip(must, must[1:]):
+        split(i, j)
+    return pts[sorted(keep)]
+
+
 def make_flyable(polyline, world, r1: float, r2: float, replan: Replan | None = None) -> FlyablePath | TurnFailure:
     """Give every corner of `polyline` an arc of radius r1 (ground track) / r2 (profile), fixing what does not fit.
 
@@ -448,7 +541,8 @@ def make_flyable(polyline, world, r1: float, r2: float, replan: Replan | None = 
         if curve is not None:
             pts = curve.points
             length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
-            return FlyablePath(pts, fixed, original, _arcs(curve, fixed), tuple(labels), length, replanned)
+            return FlyablePath(pts, fixed, original, _arcs(curve, fixed), tuple(labels), length, replanned,
+                               sparse=sparse_waypoints(curve, world))
         failure = failure if failure is not None else failure_now
         if replan is not None and tried < 2:
             tried += 1

@@ -124,9 +124,5 @@ async def test_planned_mission_keeps_the_margin_and_flies_clear(profile, tmp_pat
     assert len(xy) > 100
     for k, zone in enumerate(excl):
         entered = [i for i, p in enumerate(xy) if zone.contains(Point(p))]
-        if entered and profile == "plane":
-            pytest.xfail(f"the simulated plane's track enters zone {k}: after the survey's own 150 m U-turns its "
-                         "pure pursuit (WP_RADIUS 90 m) is still off the line when it reaches the planned detour; "
-                         "the A^2/(4 R1) widening covers the arcs, not this recovery")
         assert not entered, f"track enters zone {k} at point {entered[0]}"
     assert all(incl[0].contains(Point(p)) for p in xy)

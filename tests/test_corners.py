@@ -104,3 +104,60 @@ def test_flyable_paths_meet_curvature_bounds(points, r1, r2):
     d = d / np.linalg.norm(d, axis=1)[:, None]
     turn = np.degrees(np.arccos(np.clip((d[:-1] * d[1:]).sum(axis=1), -1, 1)))
     assert turn.max(initial=0) <= 10.0
+
+
+# ---------------------------------------------------------------- the autopilot's sparse waypoints
+
+
+def _sparse(fp: FlyablePath) -> np.ndarray:
+    got = fp.extra()["waypoints"]
+    assert np.allclose(got, fp.sparse)
+    return np.asarray(got)
+
+
+def test_sparse_waypoints_of_a_right_angle_are_its_tangent_polygon():
+    world = CollisionWorld([], 0.0, 2)
+    fp = make_flyable(np.array([[0.0, 0], [10, 0], [10, 10]]), world, 2.0, 0.0)
+    sp = _sparse(fp)
+    assert len(fp.waypoints) > 20 and len(sp) == 4  # start, two vertices (90 deg in 60 deg pieces), goal
+    assert np.allclose(sp[0], [0, 0]) and np.allclose(sp[-1], [10, 10])
+    r = 2.0 * 1.005
+    center = np.array(fp.arcs[0].center)
+    assert np.allclose(np.linalg.norm(sp[1:3] - center, axis=1), r / np.cos(np.radians(22.5)))
+    h, _ = curvature_radii(sp)
+    assert h >= r
+    # Turning at R from line to line through the vertices flies the arc itself.
+    from planner.corners import _Fillet
+    fillet = _Fillet.build(sp, r)
+    flown = fillet.evaluate(np.linspace(0, fillet.length, 400))
+    a, b = fp.waypoints[:-1], fp.waypoints[1:]
+    t = np.clip(np.einsum("pkd,kd->pk", flown[:, None, :] - a[None], b - a) / np.sum((b - a) ** 2, axis=1), 0, 1)
+    dist = np.linalg.norm(flown[:, None, :] - (a[None] + t[..., None] * (b - a)[None]), axis=2).min(axis=1)
+    assert dist.max() < 0.01
+    assert fillet.length == pytest.approx(fp.length, rel=1e-3)
+
+
+def test_sparse_waypoint_of_a_shallow_turn_is_the_corner():
+    world = CollisionWorld([], 0.0, 2)
+    fp = make_flyable(np.array([[0.0, 0], [50, 0], [100, 20]]), world, 10.0, 0.0)
+    sp = _sparse(fp)
+    assert len(sp) == 3 and np.allclose(sp[1], fp.polyline[1])
+
+
+def test_sparse_waypoints_keep_the_clearance_round_an_obstacle_and_in_3d():
+    rect = Rectangle((5.0, -5.0), (10.0, 10.0))
+    world = CollisionWorld([rect], 0.5, 2)
+    c = 0.5 + 1e-4
+    fp = make_flyable(np.array([[0.0, c], [10 + c, c], [10 + c, -10.0]]), world, 3.0, 0.0)
+    sp = _sparse(fp)
+    assert len(sp) < len(fp.waypoints) / 4
+    assert analytic_clearance([rect], sp) >= 0.5 - 1e-6
+    assert curvature_radii(sp)[0] >= 3.0
+    box = Box((5.0, 0.0, 4.0), (2.0, 4.0, 8.0))
+    world3 = CollisionWorld([box], 0.5, 3)
+    fp3 = make_flyable(np.array([[0.0, 0, 2], [5, 3, 4], [10, 0, 6]]), world3, 2.0, 4.0)
+    assert isinstance(fp3, FlyablePath)
+    sp3 = _sparse(fp3)
+    assert sp3.shape[1] == 3 and np.allclose(sp3[[0, -1]], fp3.waypoints[[0, -1]])
+    assert analytic_clearance([box], sp3) >= 0.5 - 1e-6
+    assert sp3[:, 2].min() >= 2 - 1e-9 and sp3[:, 2].max() <= 6 + 1e-9
