@@ -28,6 +28,7 @@ from .result import PlanResult, PlanStats, Status
 from .scene import Scene
 from .search import subgoal_search
 from .smooth import dedupe, shortcut
+from .tighten import tighten_path
 
 Method = Callable[..., PlanResult]
 METHODS: dict[str, Method] = {}
@@ -126,7 +127,7 @@ def plan_subgoal(scene: Scene, max_expansions: int = 20000, time_limit_s: float 
         return PlanResult.failure(Status.UNREACHABLE, found.reason, "subgoal", time.perf_counter() - t0,
                                   stats=PlanStats(world.checks, found.expansions))
     raw = found.path
-    path = shortcut(world, raw) if smooth else raw
+    path = tighten_path(world, shortcut(world, raw), margin_for(scene)) if smooth else raw
     return _finish(scene, world, path, "subgoal", t0, found.expansions, subgoals=raw[1:-1])
 
 

@@ -496,3 +496,40 @@ for _cls in (Box, Prism):
 for _cls, _fn in ((Sphere, candidates_sphere), (Ellipsoid, candidates_ellipsoid),
                   (Cylinder, candidates_cylinder), (Cone, candidates_cone)):
     subgoal_rules.register(_cls, candidates=_fn, paper=_greedy(_fn))
+
+
+# ---------------------------------------------------------------- edges for tightening
+
+
+def edge_lines(obstacles, margin: float, tol: float | None = None):
+    """`lines_for(v)` for `planner.tighten`: the grown edges of boxes and prisms that v lies on.
+
+    The edges are those the sub-goals are placed on (`_extruded_frame`): the
+    verticals, the top and the bottom edges of the footprint grown by
+    `margin` with mitred corners. A vertex within `tol` of an edge may slide
+    along it (Theorem 4.1's optimum with its final neighbours).
+    """
+    e0, e1 = [], []
+    for o in obstacles:
+        if not isinstance(o, (Box, Prism)):
+            continue
+        poly, zlo, zhi = _extruded_frame(o, margin)
+        n = len(poly)
+        for i in range(n):
+            j = (i + 1) % n
+            e0 += [[*poly[i], zlo], [*poly[i], zhi], [*poly[i], zlo]]
+            e1 += [[*poly[i], zhi], [*poly[j], zhi], [*poly[j], zlo]]
+    if not e0:
+        return lambda v: ()
+    A = np.array(e0, float)
+    D = np.array(e1, float) - A
+    L2 = np.maximum(np.einsum("ij,ij->i", D, D), 1e-24)
+    if tol is None:
+        tol = max(1e-6, 1e-3 * margin)
+
+    def lines_for(v: Array):
+        t = np.clip(((v[None, :] - A) * D).sum(axis=1) / L2, 0.0, 1.0)
+        dist = np.linalg.norm(A + t[:, None] * D - v[None, :], axis=1)
+        return [(A[k], A[k] + D[k]) for k in np.flatnonzero(dist < tol)[:2]]
+
+    return lines_for
