@@ -321,15 +321,12 @@ class Ellipse(_Base):
         """First t in [0, 1] where a -> b comes within `margin` of the ellipse.
 
         Exact for margin 0 (a quadratic in the ellipse's frame). With a margin
-        the grown ellipse is no ellipse: segments missing the ellipse scaled
-        by 1 + margin / min(axes), which contains it, are rejected at once,
-        the others are answered by `grown_entry`.
+        the grown ellipse is no ellipse: `grown_entry` finds its boundary's
+        crossings with the line.
         """
         if margin <= 0.0:
             span = self._scaled_span(a, b, 1.0)
             return None if span is None else span[0]
-        if self._scaled_span(a, b, 1.0 + margin / min(self.axes)) is None:
-            return None
         return self.grown_entry(a, b, margin)
 
     def grown_entry(self, a: Array, b: Array, margin: float) -> float | None:
