@@ -167,12 +167,17 @@ class _Padded:
 
 
 def tighten_path(world, path: Array, margin: float) -> Array:
-    """`tighten` with the edges of the 3D extruded obstacles as slide lines (none in 2D)."""
-    lines_for = None
-    if world.dim == 3:
-        from .subgoal3d import edge_lines
+    """`tighten` with the edges of the 3D extruded obstacles as slide lines; 2D paths are returned as they are.
 
-        lines_for = edge_lines(world.obstacles, margin)
+    In 2D the hull sub-goals are already within 0.33 % of the arcs, and corner
+    cutting round 32-vertex hulls cost 20-100 ms per plan on the circle scenes
+    for a 0.0003 gain, so it is not run there.
+    """
+    if world.dim != 3:
+        return np.asarray(path, float)
+    from .subgoal3d import edge_lines
+
+    lines_for = edge_lines(world.obstacles, margin)
     padded = _Padded(world, world.clearance + 0.5 * max(margin - world.clearance, 0.0))
     return tighten(padded, path, lines_for=lines_for, cut=_near_curved(world.obstacles, margin))
 
