@@ -76,7 +76,9 @@ class CollisionWorld:
         self._manager.setup()
         # Every shape with an exact entry: first_hit needs no fcl query (see _first_hit_exact).
         self._all_exact = all(getattr(o, "segment_entry", None) is not None for o in self.obstacles)
-        self._boxes: tuple[Array, Array] | None = None
+        self._boxes: tuple[Array, Array] | None = None  # see _grown_boxes
+        self._bounds_lh = None if bounds is None else tuple(
+            (float(lo), float(hi)) for lo, hi in zip(bounds.min, bounds.max))
 
     @classmethod
     def from_scene(cls, scene) -> "CollisionWorld":
@@ -113,9 +115,12 @@ class CollisionWorld:
         return self._query(fcl.Capsule(radius, length), tf, first_only)
 
     def in_bounds(self, p, tol: float = 1e-9) -> bool:
-        if self.bounds is None:
+        if self._bounds_lh is None:
             return True
-        return all(lo - tol <= float(x) <= hi + tol for x, lo, hi in zip(p, self.bounds.min, self.bounds.max))
+        for x, (lo, hi) in zip(p, self._bounds_lh):
+            if not lo - tol <= x <= hi + tol:
+                return False
+        return True
 
     # ------------------------------------------------------------ queries
 
@@ -183,14 +188,25 @@ class CollisionWorld:
         return best
 
 
-    def _aabbs(self) -> tuple[Array, Array]:
-        """Every obstacle's bounding box as two (n, d) arrays, built on first use."""
+    def _grown_boxes(self, c: float) -> tuple[Array, Array]:
+        """Every obstacle's bounding box grown by c (plus rounding slack) as two (n, d) arrays.
+
+        Built on first use and kept for the world's own clearance, which is
+        what the search asks for every time.
+        """
         if self._boxes is None:
             boxes = [o.aabb() for o in self.obstacles]
             lo = np.array([bx[0][: self.dim] for bx in boxes], float).reshape(len(boxes), -1)
             hi = np.array([bx[1][: self.dim] for bx in boxes], float).reshape(len(boxes), -1)
             self._boxes = (lo, hi)
-        return self._boxes
+            self._slack = 1e-9 * (1.0 + max(float(np.abs(lo).max()), float(np.abs(hi).max())))
+            self._grown = {}
+        grown = self._grown.get(c)
+        if grown is None:
+            pad = c + self._slack
+            grown = (self._boxes[0] - pad, self._boxes[1] + pad)
+            self._grown[c] = grown
+        return grown
 
     def _first_hit_exact(self, a: Array, b: Array, c: float) -> Hit | None:
         """first_hit from the shapes' exact entries, candidates from a vectorised slab test.
@@ -206,23 +222,19 @@ class CollisionWorld:
         self.checks += 1
         if not self.obstacles:
             return None
-        lo, hi = self._aabbs()
-        n, dim = lo.shape
+        lo, hi = self._grown_boxes(c)
+        dim = lo.shape[1]
         a = a[:dim]
         b = b[:dim]
         d = b - a
-        pad = c + 1e-9 * (1.0 + float(np.abs(a).max()) + float(np.abs(d).max()))
-        t0 = np.zeros(n)
-        t1 = np.ones(n)
-        for k in range(dim):
-            if abs(d[k]) < 1e-15:
-                outside = (a[k] < lo[:, k] - pad) | (a[k] > hi[:, k] + pad)
-                t1[outside] = -1.0
-                continue
-            u = (lo[:, k] - pad - a[k]) / d[k]
-            v = (hi[:, k] + pad - a[k]) / d[k]
-            np.maximum(t0, np.minimum(u, v), out=t0)
-            np.minimum(t1, np.maximum(u, v), out=t1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # An axis the segment does not move along gives -inf..inf inside the slab and an
+            # empty (or NaN, never accepted) interval outside it.
+            inv = 1.0 / d
+            u = (lo - a) * inv
+            v = (hi - a) * inv
+            t0 = np.maximum(np.minimum(u, v).max(axis=1), 0.0)
+            t1 = np.minimum(np.maximum(u, v).min(axis=1), 1.0)
         crossed = np.flatnonzero(t0 <= t1)
         best: Hit | None = None
         for index in crossed[np.argsort(t0[crossed], kind="stable")].tolist():

@@ -256,8 +256,27 @@ class Circle(_Base):
         return fcl.Cylinder(self.radius, 2 * half), fcl.Transform(np.array([*self.center, 0.0]))
 
     def segment_entry(self, a: Array, b: Array, margin: float) -> float | None:
-        """Exact first t in [0, 1] where a -> b comes within `margin` of the circle."""
-        return _ball_entry(a[:2], b[:2], self.center, self.radius + margin)
+        """Exact first t in [0, 1] where a -> b comes within `margin` of the circle.
+
+        `_ball_entry` written out for two coordinates: the search asks this
+        for most segments on circle scenes.
+        """
+        cx, cy = self.center
+        fx, fy = float(a[0]) - cx, float(a[1]) - cy
+        r = self.radius + margin
+        cc = fx * fx + fy * fy - r * r
+        if cc <= 0.0:
+            return 0.0
+        dx, dy = float(b[0]) - float(a[0]), float(b[1]) - float(a[1])
+        bb = fx * dx + fy * dy
+        aa = dx * dx + dy * dy
+        if aa <= 0.0 or bb >= 0.0:
+            return None
+        disc = bb * bb - aa * cc
+        if disc < 0.0:
+            return None
+        t = (-bb - math.sqrt(disc)) / aa
+        return t if t <= 1.0 else None
 
     def to_dict(self) -> dict:
         return {"type": self.kind, "center": list(self.center), "radius": self.radius}

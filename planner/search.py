@@ -36,11 +36,12 @@ class SearchResult:
 
 
 def _key(p: Array) -> tuple:
-    return tuple(round(float(x), 7) for x in p)
+    return tuple(round(x, 7) for x in p.tolist())
 
 
 def _dist(a: Array, b: Array) -> float:
-    return math.sqrt(sum((float(x) - float(y)) ** 2 for x, y in zip(a, b)))
+    """|a - b| in plain floats (numpy's per-call overhead dominated the search's bookkeeping)."""
+    return math.dist(a.tolist(), b.tolist())
 
 
 def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,

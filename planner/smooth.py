@@ -14,6 +14,16 @@ import numpy as np
 Array = np.ndarray
 
 
+def _sees(world, a: Array, b: Array) -> bool:
+    """a -> b is free: the exact entry test first, fcl's capsule for the segments it lets through.
+
+    Most tries fail (the chord past a hull vertex cuts into the obstacle it
+    wraps) and the exact test rejects them for a fraction of an fcl query;
+    an accepted shortcut is still fcl's answer.
+    """
+    return world.first_hit(a, b) is None and world.segment_free(a, b)
+
+
 def shortcut(world, path: Array, max_passes: int = 8) -> Array:
     """Drop vertices whose neighbours see each other (clearance checked by `world`)."""
     pts = [np.asarray(p, float) for p in path]
@@ -21,7 +31,7 @@ def shortcut(world, path: Array, max_passes: int = 8) -> Array:
         changed = False
         i = 0
         while i + 2 < len(pts):
-            if world.segment_free(pts[i], pts[i + 2]):
+            if _sees(world, pts[i], pts[i + 2]):
                 del pts[i + 1]
                 changed = True
             else:
