@@ -21,7 +21,7 @@ array([4.])
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 import math
 from typing import ClassVar, Union
 
@@ -42,18 +42,28 @@ from .geometry import (
 Array = np.ndarray
 
 
-def _convex_prism(footprint_ccw: Array, zmin: float, zmax: float) -> fcl.Convex:
-    """fcl.Convex for a convex polygon extruded between two heights."""
-    n = len(footprint_ccw)
-    bottom = np.column_stack([footprint_ccw, np.full(n, zmin)])
-    top = np.column_stack([footprint_ccw, np.full(n, zmax)])
-    verts = np.vstack([bottom, top])
+@lru_cache(maxsize=64)
+def _prism_faces(n: int) -> Array:
+    """fcl's face list for an n-gon prism (bottom ring 0..n-1, top ring n..2n-1): the same for every n-gon."""
     faces: list[int] = [n, *range(n - 1, -1, -1)]  # bottom, outward normal -z
     faces += [n, *range(n, 2 * n)]  # top, +z
     for i in range(n):
         j = (i + 1) % n
         faces += [4, i, j, n + j, n + i]
-    return fcl.Convex(verts, n + 2, np.array(faces, dtype=np.int64))
+    out = np.array(faces, dtype=np.int64)
+    out.setflags(write=False)
+    return out
+
+
+def _convex_prism(footprint_ccw: Array, zmin: float, zmax: float) -> fcl.Convex:
+    """fcl.Convex for a convex polygon extruded between two heights."""
+    n = len(footprint_ccw)
+    verts = np.empty((2 * n, 3))
+    verts[:n, :2] = footprint_ccw
+    verts[n:, :2] = footprint_ccw
+    verts[:n, 2] = zmin
+    verts[n:, 2] = zmax
+    return fcl.Convex(verts, n + 2, _prism_faces(n))
 
 
 def _ball_entry(a: Array, b: Array, center, radius: float) -> float | None:
@@ -216,6 +226,13 @@ class Rectangle(_Polygonal2D):
         w, h = self.size[0] / 2, self.size[1] / 2
         corners = np.array([[-w, -h], [w, -h], [w, h], [-w, h]])
         return corners @ rotation_2d(np.radians(self.yaw)).T + np.asarray(self.center, float)
+
+    def fcl_geometry(self) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
+        """A tall fcl.Box turned by the yaw: the same solid as the prism, built without a hull."""
+        w, h = float(self.size[0]), float(self.size[1])
+        half = max(w, h) + 1.0  # as the prism: taller than any 2D capsule needs
+        return fcl.Box(w, h, 2.0 * half), fcl.Transform(rotation_z(np.radians(self.yaw)),
+                                                         np.array([*self.center, 0.0]))
 
     def to_dict(self) -> dict:
         return {"type": self.kind, "center": list(self.center), "size": list(self.size), "yaw": self.yaw}
