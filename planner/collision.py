@@ -189,7 +189,7 @@ class CollisionWorld:
 
 
     def _grown_boxes(self, c: float) -> tuple[Array, Array]:
-        """Every obstacle's bounding box grown by c (plus rounding slack) as two (n, d) arrays.
+        """Every obstacle's bounding box grown by c (plus rounding slack) as two (d, n) arrays.
 
         Built on first use and kept for the world's own clearance, which is
         what the search asks for every time.
@@ -204,7 +204,7 @@ class CollisionWorld:
         grown = self._grown.get(c)
         if grown is None:
             pad = c + self._slack
-            grown = (self._boxes[0] - pad, self._boxes[1] + pad)
+            grown = (np.ascontiguousarray((self._boxes[0] - pad).T), np.ascontiguousarray((self._boxes[1] + pad).T))
             self._grown[c] = grown
         return grown
 
@@ -223,18 +223,22 @@ class CollisionWorld:
         if not self.obstacles:
             return None
         lo, hi = self._grown_boxes(c)
-        dim = lo.shape[1]
+        dim = lo.shape[0]
         a = a[:dim]
         b = b[:dim]
         d = b - a
+        t0 = t1 = None
         with np.errstate(divide="ignore", invalid="ignore"):
             # An axis the segment does not move along gives -inf..inf inside the slab and an
-            # empty (or NaN, never accepted) interval outside it.
-            inv = 1.0 / d
-            u = (lo - a) * inv
-            v = (hi - a) * inv
-            t0 = np.maximum(np.minimum(u, v).max(axis=1), 0.0)
-            t1 = np.minimum(np.maximum(u, v).min(axis=1), 1.0)
+            # empty (or NaN, never accepted) interval outside it. Per-axis columns: reducing
+            # (n, 2) arrays along their short axis cost more than the arithmetic.
+            for k in range(dim):
+                inv = 1.0 / d[k] if d[k] != 0.0 else math.copysign(math.inf, d[k])
+                u = (lo[k] - a[k]) * inv
+                v = (hi[k] - a[k]) * inv
+                near, far = np.minimum(u, v), np.maximum(u, v)
+                t0 = np.maximum(near, 0.0) if t0 is None else np.maximum(t0, near)
+                t1 = np.minimum(far, 1.0) if t1 is None else np.minimum(t1, far)
         crossed = np.flatnonzero(t0 <= t1)
         best: Hit | None = None
         for index in crossed[np.argsort(t0[crossed], kind="stable")].tolist():
