@@ -33,7 +33,6 @@ from companion.service import PassResult, Service, connect_config
 log = logging.getLogger("geoplan.demo")
 
 DEMO_PLAN = "demo_survey.plan"
-ARDUPLANE_TECS_VERT_ACC_MS2 = 7.0  # ArduPlane's default, for a simulated plane that lacks the parameter
 
 
 @dataclass(frozen=True)
@@ -95,9 +94,6 @@ async def run_demo(out_dir: str | Path = ".", profile: str = "copter", picture: 
                                                            heartbeat_timeout_s=5.0),
                                watch=WatchConfig())
         config = replace(config, backup=replace(config.backup, dir=str(out / "backups")))
-        if profile.startswith("plane"):
-            speed = float(sim.param("AIRSPEED_CRUISE") if profile == "plane" else sim.param("TRIM_ARSPD_CM") / 100)
-            config = replace(config, limits=replace(config.limits, r2_m=speed ** 2 / ARDUPLANE_TECS_VERT_ACC_MS2))
         service = Service(config)
         conn = await connect(config.connection.url, connect_config(config))
         try:

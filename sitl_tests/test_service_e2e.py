@@ -10,7 +10,6 @@ flyable with R1, and the simulated vehicle's flown track never enters a zone.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -65,8 +64,6 @@ async def test_planned_mission_keeps_the_margin_and_flies_clear(profile, tmp_pat
         await gs.upload_fence(plan.fence)
         await gs.upload_mission(plan.mission)
         cfg = fast_config(f"udpout:127.0.0.1:{sim.address[1]}", tmp_path / "backups")
-        if profile == "plane":  # the simulated plane has no TECS_VERT_ACC; ArduPlane's default is 7 m/s^2
-            cfg = replace(cfg, limits=replace(cfg.limits, r2_m=22.0 ** 2 / 7.0))
         result = await plan_once(cfg)
         assert result.status is PassStatus.UPLOADED, result.report.log
         assert result.upload.backup_path.exists()
