@@ -120,6 +120,29 @@ def _quadratic_roots(qa: float, qb: float, qc: float) -> list[float]:
     return [(-qb - r) / (2.0 * qa), (-qb + r) / (2.0 * qa)]
 
 
+def _clip_interval(terms) -> tuple[float, float] | None:
+    """Cyrus-Beck clipping: the t in [0, 1] with num - den * t >= 0 for every (num, den), or None.
+
+    Each half-space n . p <= h + margin gives num = h + margin - n . a and
+    den = n . (b - a) for the segment a + t (b - a).
+    """
+    t0, t1 = 0.0, 1.0
+    for num, den in terms:
+        if abs(den) < 1e-300:
+            if num < 0.0:
+                return None
+            continue
+        t = num / den
+        if den < 0.0:
+            if t > t0:
+                t0 = t
+        elif t < t1:
+            t1 = t
+        if t0 > t1:
+            return None
+    return t0, t1
+
+
 class _Base:
     dim: ClassVar[int]
     kind: ClassVar[str]
@@ -182,22 +205,11 @@ class _Polygonal2D(_Base):
         """
         ax, ay = float(a[0]), float(a[1])
         dx, dy = float(b[0]) - ax, float(b[1]) - ay
-        t0, t1 = 0.0, 1.0
-        for nx, ny, h, _, _ in self._half_planes:
-            num = h + margin - (nx * ax + ny * ay)
-            den = nx * dx + ny * dy
-            if abs(den) < 1e-300:
-                if num < 0.0:
-                    return None
-                continue
-            t = num / den
-            if den < 0.0:
-                if t > t0:
-                    t0 = t
-            elif t < t1:
-                t1 = t
-            if t0 > t1:
-                return None
+        span = _clip_interval((h + margin - (nx * ax + ny * ay), nx * dx + ny * dy)
+                              for nx, ny, h, _, _ in self._half_planes)
+        if span is None:
+            return None
+        t0 = span[0]
         if margin <= 0.0:
             return t0
         px, py = ax + t0 * dx, ay + t0 * dy
@@ -490,25 +502,13 @@ class _Extruded3D(_Base):
         ax, ay, az = float(a[0]), float(a[1]), float(a[2])
         dx, dy, dz = float(b[0]) - ax, float(b[1]) - ay, float(b[2]) - az
         zlo, zhi = self.z_range
-        t0, t1 = 0.0, 1.0
         planes = [(nx, ny, 0.0, h) for nx, ny, h in self._half_planes3]
         planes += [(0.0, 0.0, 1.0, zhi), (0.0, 0.0, -1.0, -zlo)]
-        for nx, ny, nz, h in planes:
-            num = h + margin - (nx * ax + ny * ay + nz * az)
-            den = nx * dx + ny * dy + nz * dz
-            if abs(den) < 1e-300:
-                if num < 0.0:
-                    return None
-                continue
-            t = num / den
-            if den < 0.0:
-                if t > t0:
-                    t0 = t
-            elif t < t1:
-                t1 = t
-            if t0 > t1:
-                return None
-        return _refine_entry(self, a, b, margin, t0, t1)
+        span = _clip_interval((h + margin - (nx * ax + ny * ay + nz * az), nx * dx + ny * dy + nz * dz)
+                              for nx, ny, nz, h in planes)
+        if span is None:
+            return None
+        return _refine_entry(self, a, b, margin, *span)
 
     @property
     def z_range(self) -> tuple[float, float]:  # pragma: no cover - interface
