@@ -27,7 +27,8 @@ from .collision import CollisionWorld
 from .result import PlanResult, PlanStats, Status
 from .scene import Scene
 from .search import subgoal_search
-from .smooth import dedupe, shortcut
+from .smooth import dedupe, shortcut, shortcut_indices
+from .taut import pull_taut
 from .tighten import tighten_path
 
 Method = Callable[..., PlanResult]
@@ -127,8 +128,18 @@ def plan_subgoal(scene: Scene, max_expansions: int = 20000, time_limit_s: float 
         return PlanResult.failure(Status.UNREACHABLE, found.reason, "subgoal", time.perf_counter() - t0,
                                   stats=PlanStats(world.checks, found.expansions))
     raw = found.path
-    path = tighten_path(world, shortcut(world, raw), margin_for(scene)) if smooth else raw
+    path = _shorten(world, raw, list(found.keys), margin_for(scene)) if smooth else raw
     return _finish(scene, world, path, "subgoal", t0, found.expansions, subgoals=raw[1:-1])
+
+
+def _shorten(world: CollisionWorld, raw: np.ndarray, keys: list, margin: float) -> np.ndarray:
+    """Shortcut, then (3D) pull taut along the sub-goals' features, or tighten by checked slides when that fails."""
+    kept = shortcut_indices(world, raw)
+    path = raw[kept]
+    if world.dim != 3:
+        return path
+    taut = pull_taut(world, path, [keys[i] for i in kept], margin)
+    return taut if taut is not None else tighten_path(world, path, margin)
 
 
 def plan_paper(scene: Scene, max_steps: int = 2000) -> PlanResult:

@@ -12,6 +12,14 @@ Every reached point is closed, so overlapping obstacles, U-shaped clusters
 and tangent start-goal lines cannot make the search loop; as the rules
 return sub-goals from a finite set per obstacle, an enclosed goal exhausts
 the open list and the search reports it.
+
+A rule may name the *feature* a sub-goal stands for (a `Detour`: points and
+one key each, e.g. "vertical edge 2 of obstacle 7"): the closed set then
+knows the point by that key, so the feature is reached once, by the
+cheapest way the search finds first, whatever height it is reached at. The
+3D rules do so: their points slide continuously along edges and round
+curved solids, and keying them by feature keeps the set finite and the
+search small; the tightening afterwards moves each point to its optimum.
 """
 
 from __future__ import annotations
@@ -29,14 +37,32 @@ CandidatesFn = Callable[[object, Array, Array, float], "list[Array]"]
 
 
 @dataclass(frozen=True)
+class Detour:
+    """Points visited in order, each known to the closed set by its key (any hashable)."""
+
+    points: Array  # (k, d)
+    keys: tuple
+
+
+@dataclass(frozen=True)
 class SearchResult:
     path: Array | None  # (n, d) start -> goal, None when no path was found
     expansions: int
     reason: str = ""
+    keys: tuple = ()  # per path point, the key the closed set knew it by (a rule's feature, or the point)
 
 
 def _key(p: Array) -> tuple:
     return tuple(round(x, 7) for x in p.tolist())
+
+
+def _steps(alt) -> list[tuple[Array, object]]:
+    """A rule's alternative as (point, closed-set key) pairs: a Detour, a point (d,) or a chain (k, d)."""
+    if isinstance(alt, Detour):
+        return list(zip(alt.points, alt.keys))
+    alt = np.asarray(alt, float)
+    chain = [alt] if alt.ndim == 1 else list(alt)
+    return [(q, _key(q)) for q in chain]
 
 
 def _dist(a: Array, b: Array) -> float:
@@ -58,6 +84,7 @@ def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
     goal = np.asarray(goal, float)
     goal_key = _key(goal)
     points: list[Array] = [start]
+    keys: list = [_key(start)]
     parent: list[int] = [-1]
     g: list[float] = [0.0]
     closed: dict[tuple, int] = {_key(start): 0}
@@ -66,25 +93,25 @@ def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
     asked: set = set()
     expansions = 0
 
-    def push(node: int, chain: list[Array]) -> None:
+    def push(node: int, chain: list[tuple[Array, object]]) -> None:
         nonlocal counter
         cost = g[node]
         prev = points[node]
-        for q in chain:
+        for q, _ in chain:
             cost += _dist(prev, q)
             prev = q
         counter += 1
         heapq.heappush(heap, (cost + _dist(prev, goal), counter, node, chain))
 
-    push(0, [goal])
+    to_goal = [(goal, goal_key)]
+    push(0, to_goal)
     while heap:
         _, _, node, chain = heapq.heappop(heap)
         cur = node
-        for pos, q in enumerate(chain):
-            k = _key(q)
+        for pos, (q, k) in enumerate(chain):
             if k in closed:
                 if cur != node:
-                    push(cur, [goal])
+                    push(cur, to_goal)
                 break
             expansions += 1
             if expansions > max_expansions or (expansions % 64 == 0 and time.perf_counter() > deadline):
@@ -92,17 +119,20 @@ def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
             hit = world.first_hit(points[cur], q)
             if hit is None:
                 points.append(q)
+                keys.append(k)
                 parent.append(cur)
                 g.append(g[cur] + _dist(points[cur], q))
                 cur = len(points) - 1
                 closed[k] = cur
                 if k == goal_key:
-                    return SearchResult(_backtrack(points, parent, cur), expansions)
+                    order = _backtrack(parent, cur)
+                    return SearchResult(np.array([points[i] for i in order]), expansions,
+                                        keys=tuple(keys[i] for i in order))
                 if pos == len(chain) - 1:
-                    push(cur, [goal])
+                    push(cur, to_goal)
                 continue
             if cur != node:  # the chain stops short: its last reached point may still see the goal
-                push(cur, [goal])
+                push(cur, to_goal)
             ask = (cur, hit.index, k)
             if ask in asked:
                 break
@@ -110,13 +140,12 @@ def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
             rest = [] if k == goal_key else list(chain[pos:])
             obstacle = world.obstacles[hit.index]
             for alt in candidates(obstacle, points[cur], q, margin):
-                alt = np.asarray(alt, float)
-                alt_chain = [alt] if alt.ndim == 1 else list(alt)
+                alt_chain = _steps(alt)
                 inside = []
-                for p in alt_chain:
-                    if not world.in_bounds(p):
+                for step in alt_chain:
+                    if not world.in_bounds(step[0]):
                         break
-                    inside.append(p)
+                    inside.append(step)
                 if not inside:
                     continue
                 if len(inside) < len(alt_chain):
@@ -128,9 +157,10 @@ def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
                                           "the goal is enclosed")
 
 
-def _backtrack(points: list[Array], parent: list[int], node: int) -> Array:
+def _backtrack(parent: list[int], node: int) -> list[int]:
+    """Node indices from the start to `node`."""
     out = []
     while node >= 0:
-        out.append(points[node])
+        out.append(node)
         node = parent[node]
-    return np.array(out[::-1])
+    return out[::-1]

@@ -26,19 +26,26 @@ def _sees(world, a: Array, b: Array) -> bool:
 
 def shortcut(world, path: Array, max_passes: int = 8) -> Array:
     """Drop vertices whose neighbours see each other (clearance checked by `world`)."""
+    path = np.asarray(path, float)
+    return path[shortcut_indices(world, path, max_passes)]
+
+
+def shortcut_indices(world, path: Array, max_passes: int = 8) -> list[int]:
+    """The indices of `path` that `shortcut` keeps (so per-vertex data can follow the path)."""
     pts = [np.asarray(p, float) for p in path]
+    kept = list(range(len(pts)))
     for _ in range(max_passes):
         changed = False
         i = 0
-        while i + 2 < len(pts):
-            if _sees(world, pts[i], pts[i + 2]):
-                del pts[i + 1]
+        while i + 2 < len(kept):
+            if _sees(world, pts[kept[i]], pts[kept[i + 2]]):
+                del kept[i + 1]
                 changed = True
             else:
                 i += 1
         if not changed:
             break
-    return np.array(pts)
+    return kept
 
 
 def dedupe(path: Array, tol: float = 1e-9) -> Array:

@@ -25,18 +25,20 @@ contains the rounded grown solid.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
 from . import subgoal_rules
 from .obstacles import Box, Cone, Cylinder, Ellipsoid, Prism, Sphere
+from .search import Detour
 
 Array = np.ndarray
 
 _STEP = math.radians(15.0)  # angular step of the circumscribed polygon on curved detours
+_KEY_STEP = math.radians(15.0)  # cells by which the closed set knows points round a ball
 _PAD = 1.0 + 1e-6  # relative extra growth so points sit strictly outside
 _EPS = 1e-9
-_SLIDE_STEPS = 16  # sub-goals slide along an edge on a 1/16 grid: a finite set per edge
 
 
 # ---------------------------------------------------------------- small geometry
@@ -54,13 +56,13 @@ def grow_polygon(vertices_ccw: Array, margin: float) -> Array:
     return v + margin * (n + n_prev) / np.maximum(k, 1e-9)[:, None]
 
 
-def best_on_segment(a: Array, b: Array, s: Array, f: Array, steps: int = 0) -> Array:
+def best_on_segment(a: Array, b: Array, s: Array, f: Array) -> Array:
     """The point of segment a-b minimising |s p| + |p f| (Theorem 4.1's foot point, optimised).
 
     Unfolding the two triangles about the line puts the optimum where the
     parameter divides the projections of s and f in the ratio of their
     distances to the line; the sum is convex along the line, so clamping to
-    the segment is exact. With `steps` the parameter is rounded to a grid.
+    the segment is exact.
     """
     d = b - a
     L2 = float(d @ d)
@@ -71,10 +73,7 @@ def best_on_segment(a: Array, b: Array, s: Array, f: Array, steps: int = 0) -> A
     ds = float(np.linalg.norm(s - a - ts * d))
     df = float(np.linalg.norm(f - a - tf * d))
     t = ts + (tf - ts) * ds / (ds + df) if ds + df > 1e-12 else 0.5 * (ts + tf)
-    t = min(1.0, max(0.0, t))
-    if steps:
-        t = round(t * steps) / steps
-    return a + t * d
+    return a + min(1.0, max(0.0, t)) * d
 
 
 def detour_length(s: Array, points: list[Array], f: Array) -> float:
@@ -82,84 +81,121 @@ def detour_length(s: Array, points: list[Array], f: Array) -> float:
     return float(sum(np.linalg.norm(q - p) for p, q in zip(pts, pts[1:])))
 
 
-def _tangent_vertices(poly: Array, p: Array) -> list[int]:
-    """Indices of the vertices of convex CCW `poly` where the view from p changes (its silhouette)."""
-    e = np.roll(poly, -1, axis=0) - poly
-    w = p[None, :] - poly
-    visible = (e[:, 0] * w[:, 1] - e[:, 1] * w[:, 0]) < -_EPS  # p right of edge i: outside it
-    if not visible.any():
+# ---------------------------------------------------------------- boxes and prisms
+
+
+@lru_cache(maxsize=4096)
+def _extruded_frame(obstacle, margin: float) -> tuple[Array, float, float, Array]:
+    """The grown footprint, heights, and the half-grown footprint silhouettes are taken from (cached)."""
+    poly = grow_polygon(obstacle.footprint, margin * _PAD)
+    zlo, zhi = obstacle.z_range
+    core = grow_polygon(obstacle.footprint, 0.5 * margin) if margin > 0 else obstacle.footprint
+    return poly, zlo - margin * _PAD, zhi + margin * _PAD, core
+
+
+@lru_cache(maxsize=4096)
+def _float_frame(obstacle, margin: float):
+    """`_extruded_frame` as plain float tuples plus edge normals, for the search's hot loop."""
+    poly, zlo, zhi, core = _extruded_frame(obstacle, margin)
+    pts = [(float(x), float(y)) for x, y in poly]
+    n = len(pts)
+    # Inward-facing test per edge i (v_i -> v_i+1): outward normal (ey, -ex), offset n . v_i.
+    edges = []
+    for i in range(n):
+        (x0, y0), (x1, y1) = pts[i], pts[(i + 1) % n]
+        edges.append((y1 - y0, x0 - x1, (y1 - y0) * x0 + (x0 - x1) * y0))
+    core_pts = [(float(x), float(y)) for x, y in core]
+    return pts, edges, zlo, zhi, core_pts
+
+
+def _silhouette(core: list[tuple[float, float]], px: float, py: float) -> list[int]:
+    """Vertices of the convex CCW polygon where the view from (px, py) changes (tangent vertices)."""
+    n = len(core)
+    seen = []
+    for i in range(n):
+        (x0, y0), (x1, y1) = core[i], core[(i + 1) % n]
+        seen.append((x1 - x0) * (py - y0) - (y1 - y0) * (px - x0) < -_EPS)  # p right of edge i: outside it
+    if not any(seen):
         return []
-    prev = np.roll(visible, 1)
-    return [int(i) for i in np.flatnonzero(visible != prev)]
+    return [i for i in range(n) if seen[i] != seen[i - 1]]
 
 
-def _segment_polygon_crossing(poly: Array, a: Array, b: Array) -> tuple[int, int] | None:
-    """(entry edge, exit edge) where the 2D line a->b crosses the convex CCW polygon, else None."""
-    d = b - a
-    if float(d @ d) < 1e-18:
+def _crossing(edges, ax: float, ay: float, bx: float, by: float):
+    """((entry edge, t), (exit edge, t)) of the line a -> b through the convex polygon (Cyrus-Beck), else None."""
+    dx, dy = bx - ax, by - ay
+    if dx * dx + dy * dy < 1e-18:
         return None
-    e = np.roll(poly, -1, axis=0) - poly
-    n = np.stack([e[:, 1], -e[:, 0]], axis=1)
-    num = np.einsum("ij,ij->i", n, poly - a[None, :])
-    den = n @ d
-    t_in, t_out, i_in, i_out = -np.inf, np.inf, -1, -1
-    for i in range(len(poly)):
-        if abs(den[i]) < 1e-15:
-            if num[i] < 0:
+    t_in, t_out, i_in, i_out = -math.inf, math.inf, -1, -1
+    for i, (nx, ny, h) in enumerate(edges):
+        num = h - (nx * ax + ny * ay)
+        den = nx * dx + ny * dy
+        if abs(den) < 1e-15:
+            if num < 0:
                 return None
             continue
-        t = num[i] / den[i]
-        if den[i] < 0:
+        t = num / den
+        if den < 0:
             if t > t_in:
                 t_in, i_in = t, i
         elif t < t_out:
             t_out, i_out = t, i
     if t_in > t_out or i_in < 0 or i_out < 0:
         return None
-    return i_in, i_out
+    return (i_in, t_in), (i_out, t_out)
 
 
-def _far_enough(points: list[Array], s: Array, tol: float) -> list[Array]:
-    out = []
-    for p in points:
-        if np.linalg.norm(p - s) > tol and not any(np.linalg.norm(p - q) < tol for q in out):
-            out.append(p)
-    return out
+def _best_on(a: tuple, b: tuple, s: tuple, f: tuple) -> tuple[float, float, float]:
+    """`best_on_segment` in plain floats."""
+    dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    L2 = dx * dx + dy * dy + dz * dz
+    if L2 < 1e-24:
+        return a
+    def foot(p):
+        wx, wy, wz = p[0] - a[0], p[1] - a[1], p[2] - a[2]
+        t = (wx * dx + wy * dy + wz * dz) / L2
+        return t, math.sqrt(max(0.0, (wx - t * dx) ** 2 + (wy - t * dy) ** 2 + (wz - t * dz) ** 2))
+    ts, ds = foot(s)
+    tf, df = foot(f)
+    t = ts + (tf - ts) * ds / (ds + df) if ds + df > 1e-12 else 0.5 * (ts + tf)
+    t = min(1.0, max(0.0, t))
+    return a[0] + t * dx, a[1] + t * dy, a[2] + t * dz
 
 
-# ---------------------------------------------------------------- boxes and prisms
+def candidates_extruded(obstacle, s: Array, f: Array, margin: float) -> list[Detour]:
+    """Every usable edge of the grown box/prism, each sub-goal at its best point on the edge.
 
-
-def _extruded_frame(obstacle, margin: float):
-    poly = grow_polygon(obstacle.footprint, margin * _PAD)
-    zlo, zhi = obstacle.z_range
-    return poly, zlo - margin * _PAD, zhi + margin * _PAD
-
-
-def candidates_extruded(obstacle, s: Array, f: Array, margin: float) -> list[Array]:
-    """Every usable edge of the grown box/prism, each sub-goal at its best point on the edge."""
-    poly, zlo, zhi = _extruded_frame(obstacle, margin)
-    core = grow_polygon(obstacle.footprint, 0.5 * margin) if margin > 0 else obstacle.footprint
-    out: list[Array] = []
-    # Left and right: vertical edges on the silhouette seen from s (or from f when s is above/below).
-    for view in (s, f):
-        idx = _tangent_vertices(core, view[:2])
+    Left and right: one vertical edge each, on the silhouette seen from S (or
+    from F when S is above or below the footprint). Over the top and under the
+    bottom: a chain over the edges where S->F's ground track enters and
+    leaves the footprint. Points are keyed by their edge, not their position.
+    """
+    pts, edges, zlo, zhi, core = _float_frame(obstacle, margin)
+    sf, ff = tuple(s.tolist()), tuple(f.tolist())
+    key = id(obstacle)
+    found: list[tuple[list, tuple]] = []
+    for view in (sf, ff):
+        idx = _silhouette(core, view[0], view[1])
         if idx:
             for i in idx:
-                a = np.array([*poly[i], zlo])
-                b = np.array([*poly[i], zhi])
-                out.append(best_on_segment(a, b, s, f, _SLIDE_STEPS))
+                x, y = pts[i]
+                found.append(([_best_on((x, y, zlo), (x, y, zhi), sf, ff)], ((key, "vertical", i),)))
             break
-    # Over the top and under the bottom: the edges where S->F's ground track enters and leaves.
-    crossing = _segment_polygon_crossing(poly, s[:2], f[:2])
+    crossing = _crossing(edges, sf[0], sf[1], ff[0], ff[1])
     if crossing is not None:
-        n = len(poly)
-        for i in sorted(set(crossing)):
-            for z in (zhi, zlo):
-                a = np.array([*poly[i], z])
-                b = np.array([*poly[(i + 1) % n], z])
-                out.append(best_on_segment(a, b, s, f, _SLIDE_STEPS))
-    return _far_enough(out, s, max(1e-6, 1e-3 * margin))
+        n = len(pts)
+        (i_in, t_in), (i_out, t_out) = crossing
+        over = ([i_in] if t_in > 1e-9 else []) + ([i_out] if t_out < 1 - 1e-9 and i_out != i_in else [])
+        for z, tag in ((zhi, "top"), (zlo, "bottom")):
+            chain, prev = [], sf
+            for i in over:
+                (x0, y0), (x1, y1) = pts[i], pts[(i + 1) % n]
+                prev = _best_on((x0, y0, z), (x1, y1, z), prev, ff)
+                chain.append(prev)
+            if chain:
+                found.append((chain, tuple((key, tag, i) for i in over)))
+    tol2 = max(1e-6, 1e-3 * margin) ** 2
+    return [Detour(np.array(chain), keys) for chain, keys in found
+            if (chain[0][0] - sf[0]) ** 2 + (chain[0][1] - sf[1]) ** 2 + (chain[0][2] - sf[2]) ** 2 > tol2]
 
 
 def _faces(poly: Array, zlo: float, zhi: float):
@@ -219,7 +255,7 @@ def paper_extruded(obstacle, s: Array, f: Array, hit_point: Array, margin: float
     Returns the chain of sub-goals (k, 3) after which the segment to F no
     longer meets this obstacle, or None when S->F does not meet it.
     """
-    poly, zlo, zhi = _extruded_frame(obstacle, margin)
+    poly, zlo, zhi, _ = _extruded_frame(obstacle, margin)
     normals, offsets, edges = _faces(poly, zlo, zhi)
     chain: list[Array] = []
     cur = np.asarray(s, float)
@@ -242,113 +278,139 @@ def paper_extruded(obstacle, s: Array, f: Array, hit_point: Array, margin: float
     return np.array(chain)
 
 
-# ---------------------------------------------------------------- curved detours in a plane
+# ---------------------------------------------------------------- curved detours
 #
-# A curved detour is walked on the polygon circumscribed about the cut circle,
-# one vertex per search step. The vertices sit at fixed angles from the
-# direction centre -> F, and the cutting plane is fixed by F, the obstacle and
-# a direction k (it is the plane through S, F and k): a step to a vertex stays
-# in the same plane, so a whole wrap uses one finite set of points.
+# A curved detour is a whole chain: from the vertex S sees next on the polygon
+# circumscribed about the cut circle (vertices `_STEP` apart, edges tangent to
+# the circle) round to the first vertex that sees F. One chain per side and
+# cutting plane is one search alternative, so the search does not branch at
+# every step of a wrap. Each vertex is keyed by the feature it stands for (a
+# fixed angle round a vertical axis, a latitude/longitude cell of a ball), so
+# the closed set stays finite while the points themselves are exact.
+
+_TURN = int(round(2 * math.pi / _STEP))
 
 
-def _circle_vertex(s2: Array, rho: float, side: int) -> Array | None:
-    """The circumscribed-polygon vertex S sees next when passing a circle |x| = rho on one side.
+def _first_vertex(p: Array, r: float, side: int) -> int | None:
+    """Index k (angle k * _STEP) of the circumscribed vertex p sees next passing |x| = r on `side`.
 
-    Plane coordinates have F on the +x axis; side +1 walks counter-clockwise.
-    The vertex chosen lies within half a step of the tangent point from S, so
-    S -> vertex stays outside the circle.
+    The vertex lies within half a step of the tangent point from p, so the
+    segment p -> vertex stays outside the circle. Side +1 walks
+    counter-clockwise. None when p is on or inside the circle.
     """
-    ds = float(np.linalg.norm(s2))
-    if ds <= rho * (1 + 1e-9):
+    px, py = float(p[0]), float(p[1])
+    d = math.hypot(px, py)
+    if d <= r * (1 + 1e-9):
         return None
-    t_s = side * (math.atan2(s2[1], s2[0]) + side * math.acos(rho / ds))
-    k = math.floor(t_s / _STEP + 0.5 + 1e-6)
-    theta = side * k * _STEP
-    r = rho / math.cos(_STEP / 2)
-    return np.array([r * math.cos(theta), r * math.sin(theta)])
+    t = side * (math.atan2(py, px) + side * math.acos(r / d))
+    return side * math.floor(t / _STEP + 0.5 + 1e-6)
 
 
-def _plane_walk(s: Array, f: Array, c: Array, rho: float, k: Array) -> list[tuple[Array, Array, Array, Array, float]]:
-    """The cut of the ball (c, rho) by the plane through S, F and direction k: (o, e1, e2, s2, r)."""
-    n = np.cross(s - f, k)
-    nn = float(np.linalg.norm(n))
-    if nn < 1e-9:
-        return []
-    n /= nn
-    off = float((c - f) @ n)
-    if abs(off) >= rho:
-        return []
-    o = c - off * n
-    r = math.sqrt(rho * rho - off * off)
-    e1 = f - o
-    if np.linalg.norm(e1) < 1e-12:
-        return []
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(n, e1)
-    s2 = np.array([(s - o) @ e1, (s - o) @ e2])
-    return [(o, e1, e2, s2, r)]
+def _clear_2d(ax: float, ay: float, bx: float, by: float, r: float) -> bool:
+    """Segment a-b stays outside the circle |x| < r (centre at the origin)."""
+    dx, dy = bx - ax, by - ay
+    dd = dx * dx + dy * dy
+    t = 0.0 if dd < 1e-18 else min(1.0, max(0.0, -(ax * dx + ay * dy) / dd))
+    x, y = ax + t * dx, ay + t * dy
+    return x * x + y * y >= (r * (1 - 1e-9)) ** 2
 
 
-def _ball_candidates(s: Array, f: Array, c: Array, rho: float, ks: list[Array]) -> list[tuple[float, Array]]:
-    """(estimated wrap length, first vertex) per cutting plane and side, in a frame where the solid is a ball."""
+def _wrap(s2: Array, f2: Array, r: float, side: int) -> list[tuple[int, float, float]] | None:
+    """The circumscribed vertices (k, x, y) from s2's view round to the first that sees f2, or None.
+
+    When f2 lies inside the circle (F is a sub-goal of another obstacle that
+    this one covers) no vertex sees it: the walk then ends at f2's bearing,
+    from where the search carries on towards its goal.
+    """
+    k = _first_vertex(s2, r, side)
+    if k is None:
+        return None
+    radius = r / math.cos(_STEP / 2)
+    fx, fy = float(f2[0]), float(f2[1])
+    steps = _TURN
+    if fx * fx + fy * fy <= r * r:
+        remaining = (side * (math.atan2(fy, fx) - k * _STEP)) % (2 * math.pi)
+        steps = int(math.ceil(remaining / _STEP - 1e-9)) + 1
     out = []
-    for k in ks:
-        for o, e1, e2, s2, r in _plane_walk(s, f, c, rho, k):
-            f2 = np.array([(f - o) @ e1, 0.0])
-            for side in (1, -1):
-                v = _circle_vertex(s2, r, side)
-                if v is None:
-                    continue
-                snapped = _snap_to_grid(s, f, c, rho, o + v[0] * e1 + v[1] * e2)
-                if snapped is not None:
-                    out.append((_wrap_length(s2, f2, r, side), snapped))
+    for _ in range(steps):
+        x, y = radius * math.cos(k * _STEP), radius * math.sin(k * _STEP)
+        out.append((k, x, y))
+        if _clear_2d(x, y, fx, fy, r):
+            return out
+        k += side
+    return out if steps < _TURN else None
+
+
+def _polyline_lengths(pts: list[tuple[float, float]]) -> list[float]:
+    """Cumulative length along a 2D polyline, starting at 0."""
+    out = [0.0]
+    for (ax, ay), (bx, by) in zip(pts, pts[1:]):
+        out.append(out[-1] + math.hypot(bx - ax, by - ay))
     return out
 
 
-def _snap_to_grid(s: Array, f: Array, c: Array, rho: float, v: Array) -> Array | None:
-    """The fixed grid point round the ball nearest to v that S sees past the ball.
+def _round_axis(key: object, axis_xy: Array, r: float, s: Array, f: Array, side: int) -> Detour | None:
+    """Round a vertical axis at horizontal radius r on one side, z following the ground track from S to F."""
+    s2 = s[:2] - axis_xy
+    f2 = f[:2] - axis_xy
+    wrap = _wrap(s2, f2, r, side)
+    if not wrap:
+        return None
+    ground = [(float(s2[0]), float(s2[1]))] + [(x, y) for _, x, y in wrap] + [(float(f2[0]), float(f2[1]))]
+    dist = _polyline_lengths(ground)
+    total = max(dist[-1], 1e-12)
+    sz, fz = float(s[2]), float(f[2])
+    pts = np.array([[axis_xy[0] + x, axis_xy[1] + y, sz + (fz - sz) * dist[i + 1] / total]
+                    for i, (_, x, y) in enumerate(wrap)])
+    return Detour(pts, tuple((key, "side", k % _TURN) for k, _, _ in wrap))
 
-    The grid (latitude and longitude every `_STEP`, at radius rho / cos(_STEP))
-    is the same for every S and F, so the points a search visits round one
-    ball form a finite set, whatever the cutting planes were.
-    """
-    d = v - c
-    d = d / np.linalg.norm(d)
-    lat = math.asin(max(-1.0, min(1.0, float(d[2]))))
-    lon = math.atan2(d[1], d[0])
-    radius = rho / math.cos(_STEP)
-    best, best_len = None, math.inf
-    for i in (math.floor(lat / _STEP), math.ceil(lat / _STEP)):
-        la = max(-math.pi / 2, min(math.pi / 2, i * _STEP))
-        for j in (math.floor(lon / _STEP), math.ceil(lon / _STEP)):
-            lo = j * _STEP
-            q = c + radius * np.array([math.cos(la) * math.cos(lo), math.cos(la) * math.sin(lo), math.sin(la)])
-            if np.linalg.norm(q - s) < 1e-9 or not _segment_clear(s - c, q - c, rho):
+
+def _plane(s: Array, f: Array, c: Array, rho: float, k: Array):
+    """The cut of the ball (c, rho) by the plane through S, F and direction k: (o, e1, e2, r), or None."""
+    n = np.cross(s - f, k)
+    nn = float(np.linalg.norm(n))
+    if nn < 1e-9:
+        return None
+    n /= nn
+    off = float((c - f) @ n)
+    if abs(off) >= rho:
+        return None
+    o = c - off * n
+    e1 = f - o
+    le = float(np.linalg.norm(e1))
+    if le < 1e-12:
+        return None
+    e1 /= le
+    return o, e1, np.cross(n, e1), math.sqrt(rho * rho - off * off)
+
+
+def _ball_detours(s: Array, f: Array, c: Array, rho: float, ks: list[Array]) -> list[tuple[float, Array]]:
+    """(length, chain) per cutting plane and side round the ball (c, rho): chains of points outside it."""
+    out = []
+    for k in ks:
+        cut = _plane(s, f, c, rho, k)
+        if cut is None:
+            continue
+        o, e1, e2, r = cut
+        s2 = np.array([(s - o) @ e1, (s - o) @ e2])
+        f2 = np.array([(f - o) @ e1, 0.0])
+        for side in (1, -1):
+            wrap = _wrap(s2, f2, r, side)
+            if not wrap:
                 continue
-            length = float(np.linalg.norm(q - s) + np.linalg.norm(f - q))
-            if length < best_len:
-                best, best_len = q, length
-    return best
+            ground = [(float(s2[0]), float(s2[1]))] + [(x, y) for _, x, y in wrap] + [(float(f2[0]), 0.0)]
+            xy = np.array([(x, y) for _, x, y in wrap])
+            chain = o[None, :] + xy[:, :1] * e1[None, :] + xy[:, 1:] * e2[None, :]
+            out.append((_polyline_lengths(ground)[-1], chain))
+    return out
 
 
-def _wrap_length(s2: Array, f2: Array, r: float, side: int) -> float:
-    """Length of the whole circumscribed walk from s2 to f2 (for ranking planes)."""
-    total, cur = 0.0, s2
-    for _ in range(int(2 * math.pi / _STEP) + 2):
-        if _segment_clear(cur, f2, r):
-            break
-        v = _circle_vertex(cur, r, side)
-        if v is None or np.linalg.norm(v - cur) < 1e-12:
-            break
-        total += float(np.linalg.norm(v - cur))
-        cur = v
-    return total + float(np.linalg.norm(f2 - cur))
-
-
-def _segment_clear(a: Array, b: Array, r: float) -> bool:
-    d = b - a
-    t = float(np.clip(-(a @ d) / max(float(d @ d), 1e-18), 0.0, 1.0))
-    return float(np.linalg.norm(a + t * d)) >= r * (1 - 1e-9)
+def _cell_keys(key: object, directions: Array) -> tuple:
+    """Latitude/longitude cells (`_KEY_STEP` wide) of unit-ish directions from a ball's centre."""
+    d = directions / np.linalg.norm(directions, axis=1, keepdims=True)
+    lat = np.floor(np.arcsin(np.clip(d[:, 2], -1.0, 1.0)) / _KEY_STEP).astype(int)
+    lon = np.floor(np.arctan2(d[:, 1], d[:, 0]) / _KEY_STEP).astype(int)
+    return tuple((key, "cell", int(a), int(b)) for a, b in zip(lat, lon))
 
 
 def _directions(f: Array, c: Array) -> list[Array]:
@@ -363,20 +425,21 @@ def _directions(f: Array, c: Array) -> list[Array]:
     return ks
 
 
-def candidates_sphere(obstacle: Sphere, s: Array, f: Array, margin: float) -> list[Array]:
+def candidates_sphere(obstacle: Sphere, s: Array, f: Array, margin: float) -> list[Detour]:
     """Both ways round in the plane through S, F and the centre, and in a near-horizontal and a vertical plane."""
     c = np.asarray(obstacle.center, float)
     rho = (obstacle.radius + margin) * _PAD
-    return _far_enough([p for _, p in _ball_candidates(s, f, c, rho, _directions(f, c))], s, 1e-6)
+    key = id(obstacle)
+    return _distinct([Detour(chain, _cell_keys(key, chain - c)) for _, chain in _ball_detours(s, f, c, rho, _directions(f, c))])
 
 
-def candidates_ellipsoid(obstacle: Ellipsoid, s: Array, f: Array, margin: float) -> list[Array]:
+def candidates_ellipsoid(obstacle: Ellipsoid, s: Array, f: Array, margin: float) -> list[Detour]:
     """The best few of several cutting planes through S and F.
 
     Works in the frame that maps the ellipsoid with axes grown by `margin` to
     the unit ball (a linear map: planes stay planes, polygon vertices outside
     the ball map to points outside the ellipsoid, which contains the solid
-    grown by `margin`). Planes are ranked by the walk's length in that frame.
+    grown by `margin`). Planes are ranked by the chain's length in that frame.
     """
     axes = (np.asarray(obstacle.axes, float) + margin) * _PAD
     ls = obstacle.to_local(s[None, :])[0] / axes
@@ -387,93 +450,68 @@ def candidates_ellipsoid(obstacle: Ellipsoid, s: Array, f: Array, margin: float)
     if np.linalg.norm(across) > 1e-9:
         across /= np.linalg.norm(across)
         ks += [across + z, across - z]
-    scored = sorted(_ball_candidates(ls, lf, np.zeros(3), 1.0, ks), key=lambda item: item[0])
-    pts = [obstacle.to_world((q * axes)[None, :])[0] for _, q in scored[:4]]
-    return _far_enough(pts, s, 1e-6)
+    scored = sorted(_ball_detours(ls, lf, np.zeros(3), 1.0, ks), key=lambda item: item[0])
+    key = id(obstacle)
+    return _distinct([Detour(obstacle.to_world(chain * axes), _cell_keys(key, chain)) for _, chain in scored[:4]])
 
 
-def _quantise(z: float, step: float) -> float:
-    return round(z / step) * step
-
-
-def _around_vertical_axis(axis_xy: Array, radius: float, s: Array, f: Array, z_step: float) -> list[Array]:
-    """Points passing round a vertical axis at `radius` (horizontal tangents), z following the ground track.
-
-    z is where the straight climb from S to F would be after the horizontal
-    distance travelled, rounded to `z_step` (a finite set of points).
-    """
-    ref = f[:2] - axis_xy
-    if np.linalg.norm(ref) < 1e-12:
-        return []
-    e1 = ref / np.linalg.norm(ref)
-    e2 = np.array([-e1[1], e1[0]])
-    s2 = np.array([(s[:2] - axis_xy) @ e1, (s[:2] - axis_xy) @ e2])
-    f2 = np.array([float(np.linalg.norm(ref)), 0.0])
-    out = []
-    for side in (1, -1):
-        v = _circle_vertex(s2, radius, side)
-        if v is None:
-            continue
-        done = float(np.linalg.norm(v - s2))
-        rest = _wrap_length(v, f2, radius, side)
-        z = s[2] + (f[2] - s[2]) * done / max(done + rest, 1e-12)
-        out.append(np.array([*(axis_xy + v[0] * e1 + v[1] * e2), _quantise(z, z_step)]))
-    return out
-
-
-def _z_step(obstacle, margin: float) -> float:
-    """Heights of points round a vertical axis are rounded to 1/16 of the solid's height."""
-    return max(obstacle.height / 16.0, margin)
-
-
-def candidates_cylinder(obstacle: Cylinder, s: Array, f: Array, margin: float) -> list[Array]:
-    """Round the side (horizontal tangents) or over the top / under the bottom disc."""
+def candidates_cylinder(obstacle: Cylinder, s: Array, f: Array, margin: float) -> list[Detour]:
+    """Round the side (horizontal tangents) either way, or over the top / under the bottom disc."""
     axis = np.asarray(obstacle.base[:2], float)
     zlo, zhi = obstacle.z_range
     r = (obstacle.radius + margin) * _PAD
-    out = _around_vertical_axis(axis, r, s, f, _z_step(obstacle, margin))
-    out += _over_disc(axis, r, zhi + margin * _PAD, s, f)
-    out += _over_disc(axis, r, zlo - margin * _PAD, s, f)
-    return _far_enough(out, s, 1e-6)
+    key = id(obstacle)
+    out = [_round_axis(key, axis, r, s, f, side) for side in (1, -1)]
+    out.append(_over_disc(key, "top", axis, r, zhi + margin * _PAD, s, f))
+    out.append(_over_disc(key, "bottom", axis, r, zlo - margin * _PAD, s, f))
+    return _distinct([d for d in out if d is not None])
 
 
-def _over_disc(axis: Array, r: float, z: float, s: Array, f: Array) -> list[Array]:
-    """Over a disc of radius r at height z: where S->F's ground track crosses its rim, at that height."""
+def _over_disc(key: object, tag: str, axis: Array, r: float, z: float, s: Array, f: Array) -> Detour | None:
+    """Over (or under) a disc of radius r at height z: where S->F's ground track crosses its rim, at that height."""
     d = f[:2] - s[:2]
     w = s[:2] - axis
     a = float(d @ d)
     if a < 1e-18:
-        return []
+        return None
     b = float(w @ d)
     c = float(w @ w) - r * r
     disc = b * b - a * c
     if disc <= 0:
-        return []
+        return None
     root = math.sqrt(disc)
-    out = []
+    pts, keys = [], []
     for t in ((-b - root) / a, (-b + root) / a):
-        if -1e-9 <= t <= 1 + 1e-9:
+        if 1e-9 < t < 1 - 1e-9:
             q = s[:2] + t * d
-            # Rounded to a fixed angle on the rim so repeated visits reuse points.
-            ang = _quantise(math.atan2(q[1] - axis[1], q[0] - axis[0]), _STEP / 8)
-            rr = r / math.cos(_STEP / 16)
-            out.append(np.array([axis[0] + rr * math.cos(ang), axis[1] + rr * math.sin(ang), z]))
-    return out
+            ang = math.atan2(q[1] - axis[1], q[0] - axis[0])
+            pts.append([q[0], q[1], z])
+            keys.append((key, tag, math.floor(ang / (_STEP / 8))))
+    return Detour(np.array(pts), tuple(keys)) if pts else None
 
 
-def candidates_cone(obstacle: Cone, s: Array, f: Array, margin: float) -> list[Array]:
+def candidates_cone(obstacle: Cone, s: Array, f: Array, margin: float) -> list[Detour]:
     """Round the side at the radius of the lower end of the pass, or over the apex."""
     axis = np.asarray(obstacle.base[:2], float)
     zlo, zhi = obstacle.z_range
     slope = math.hypot(1.0, obstacle.radius / obstacle.height)  # horizontal growth of the slanted side
-    step = _z_step(obstacle, margin)
-    z_pass = _quantise(min(s[2], f[2]), step) - step
-    r = (obstacle.radius_at(min(max(z_pass, zlo), zhi)) + margin * slope) * _PAD
-    if z_pass < zlo:
-        r = (obstacle.radius + margin * slope) * _PAD
-    out = _around_vertical_axis(axis, max(r, margin * slope * _PAD + 1e-9), s, f, step)
-    out.append(np.array([*axis, zhi + margin * slope * _PAD]))
-    return _far_enough(out, s, 1e-6)
+    z_pass = min(float(s[2]), float(f[2]))
+    r = obstacle.radius_at(min(max(z_pass, zlo), zhi)) if z_pass >= zlo else obstacle.radius
+    r = max((r + margin * slope) * _PAD, margin * slope * _PAD + 1e-9)
+    key = id(obstacle)
+    out = [_round_axis(key, axis, r, s, f, side) for side in (1, -1)]
+    out.append(Detour(np.array([[axis[0], axis[1], zhi + margin * slope * _PAD]]), ((key, "apex"),)))
+    return _distinct([d for d in out if d is not None])
+
+
+def _distinct(detours: list[Detour]) -> list[Detour]:
+    """Detours with different key sequences (two cutting planes may coincide)."""
+    seen, out = set(), []
+    for d in detours:
+        if len(d.keys) and d.keys not in seen:
+            seen.add(d.keys)
+            out.append(d)
+    return out
 
 
 # ---------------------------------------------------------------- registration
@@ -483,10 +521,10 @@ def _greedy(candidates_fn):
     """The paper leaves smooth solids to IFDS (Sec. 4.2); its greedy walk takes the shortest S-p-F here."""
 
     def paper(obstacle, s: Array, f: Array, hit_point: Array, margin: float) -> Array | None:
-        options = candidates_fn(obstacle, s, f, margin)
+        options = [d.points for d in candidates_fn(obstacle, s, f, margin)]
         if not options:
             return None
-        return min(options, key=lambda p: detour_length(s, [p], f))
+        return min(options, key=lambda chain: detour_length(s, list(chain), f))
 
     return paper
 
@@ -513,7 +551,7 @@ def edge_lines(obstacles, margin: float, tol: float | None = None):
     for o in obstacles:
         if not isinstance(o, (Box, Prism)):
             continue
-        poly, zlo, zhi = _extruded_frame(o, margin)
+        poly, zlo, zhi, _ = _extruded_frame(o, margin)
         n = len(poly)
         for i in range(n):
             j = (i + 1) % n

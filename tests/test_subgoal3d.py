@@ -49,9 +49,14 @@ def test_theorem_41_optimum_on_edge():
 def test_candidates_include_both_sides_and_the_top():
     box = Box((10.0, 0.0, 2.0), (4.0, 4.0, 4.0))
     c = candidates_extruded(box, np.array([0.0, 0, 1]), np.array([20.0, 0, 1]), 0.1)
-    ys = sorted(round(p[1], 3) for p in c)
+    firsts = [d.points[0] for d in c]
+    ys = sorted(round(p[1], 3) for p in firsts)
     assert ys[0] < -2.0 and ys[-1] > 2.0
-    assert any(p[2] > 4.0 for p in c)
+    over = [d for d in c if d.points[0][2] > 4.0]
+    assert over and len(over[0].points) == 2  # over the top: up at the entry edge, down after the exit edge
+    assert all(p[2] > 4.0 for p in over[0].points)
+    # Every point is keyed by the edge it stands for, so the search reaches each edge once.
+    assert all(len(d.keys) == len(d.points) and all(k[0] == id(box) for k in d.keys) for d in c)
 
 
 def test_sphere_detour_matches_the_great_circle():

@@ -1,0 +1,366 @@
+"""Pulling a 3D sub-goal path taut along the features its vertices stand for, without collision queries.
+
+The 3D search returns each sub-goal with the feature it was placed on
+(`planner.search.Detour` keys): a vertical, top or bottom edge of a grown box
+or prism, a run of points round the vertical axis of a cylinder or cone, a
+run of points round a ball. Holding the sequence of features fixed, the
+shortest path through them is found by Gauss-Seidel sweeps, each a closed
+form given the neighbours a and c:
+
+- an edge vertex moves to the point of its edge minimising |a v| + |v c|
+  (Theorem 4.1's optimum; convex along the edge);
+- a run round a vertical axis becomes tangent, arc, tangent in the ground
+  track (the arc as a circumscribed polygon of `ARC_STEP_DEG` steps, its
+  edges tangent to the grown circle), the height following the ground
+  distance from a to c; a run that a and c no longer need disappears;
+- a run round a ball does the same in the plane through a, c and the centre
+  (the shortest way round one ball lies in that plane), on the side the
+  search went.
+
+Other vertices (a cone's apex, a cylinder's rim, an ellipsoid's cells, plain
+points) stay where they are. Every point produced lies outside its own
+obstacle grown by the sub-goal margin, but a move may bring a segment into
+another obstacle: the caller certifies the result with the collision world
+and falls back to the checked `planner.tighten` when it fails.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .obstacles import Box, Cone, Cylinder, Prism, Sphere
+
+Array = np.ndarray
+Point = tuple[float, float, float]
+ARC_STEP_DEG = 5.0  # arcs as circumscribed polygons: length within 0.07 % of the arc
+ARC_TOL = 1e-3  # or coarser steps while the polygon is at most this much longer than the arc
+_PAD = 1.0 + 1e-6  # the sub-goal rules' relative growth (planner.subgoal3d)
+
+
+@dataclass
+class _Edge:
+    """A vertex that slides along a segment (an edge of a grown box or prism)."""
+
+    a0: Point
+    a1: Point
+    points: list[Point]
+
+    def update(self, a: Point, c: Point) -> None:
+        self.points = [_best_on(self.a0, self.a1, a, c)]
+
+
+@dataclass
+class _Fixed:
+    points: list[Point]
+
+    def update(self, a: Point, c: Point) -> None:
+        pass
+
+
+@dataclass
+class _AxisWrap:
+    """A run of vertices round a straight axis on one side: a cylinder's or cone's side, a grown edge.
+
+    Coordinates: (x, y) across the axis (e1, e2), w along it (u); the way
+    round is the 2D wrap across the axis with w following the distance
+    travelled across it (the shortest path round a cylinder, unrolled).
+    """
+
+    origin: Array
+    e1: Array
+    e2: Array
+    u: Array
+    radius_at: object  # w -> radius round the axis there
+    side: int  # +1 counter-clockwise in (e1, e2)
+    points: list[Point] = field(default_factory=list)
+
+    def local(self, p: Point) -> tuple[float, float, float]:
+        d = np.asarray(p) - self.origin
+        return float(d @ self.e1), float(d @ self.e2), float(d @ self.u)
+
+    def update(self, a: Point, c: Point) -> None:
+        ax, ay, aw = self.local(a)
+        cx, cy, cw = self.local(c)
+        r = self.radius_at(min(aw, cw))
+        xy = _wrap_2d((ax, ay), (cx, cy), r, self.side)
+        if xy is None:
+            return  # a or c inside the circle: keep the run as it is
+        dist = _cumulative([(ax, ay), *xy, (cx, cy)])
+        total = max(dist[-1], 1e-12)
+        o, e1, e2, u = self.origin, self.e1, self.e2, self.u
+        self.points = [tuple((o + x * e1 + y * e2 + (aw + (cw - aw) * dist[j + 1] / total) * u).tolist())
+                       for j, (x, y) in enumerate(xy)]
+
+
+@dataclass
+class _BallWrap:
+    """A run of vertices round a ball, kept on the side of `hint` (a direction from the centre)."""
+
+    center: Array
+    rho: float
+    hint: Array
+    points: list[Point] = field(default_factory=list)
+
+    def update(self, a: Point, c: Point) -> None:
+        o = self.center
+        va, vc = np.asarray(a) - o, np.asarray(c) - o
+        n = np.cross(va, vc)
+        if float(np.linalg.norm(n)) < 1e-9 * (1.0 + float(va @ va)):
+            n = np.cross(va, self.hint)  # a, c and the centre in line: the plane of the search's run
+            if float(np.linalg.norm(n)) < 1e-12:
+                return
+        n /= np.linalg.norm(n)
+        da = float(np.linalg.norm(va))
+        if da <= self.rho:
+            return
+        e1 = va / da
+        e2 = np.cross(n, e1)
+        a2 = (da, 0.0)
+        c2 = (float(vc @ e1), float(vc @ e2))
+        h2 = math.atan2(float(self.hint @ e2), float(self.hint @ e1)) % (2 * math.pi)
+        ang_c = math.atan2(c2[1], c2[0]) % (2 * math.pi)
+        side = 1 if h2 < ang_c else -1  # counter-clockwise from a passes the angles below c's
+        xy = _wrap_2d(a2, c2, self.rho, side)
+        if xy is None:
+            return
+        self.points = [tuple((o + x * e1 + y * e2).tolist()) for x, y in xy]
+
+
+def _best_on(a0: Point, a1: Point, s: Point, f: Point) -> Point:
+    """The point of segment a0-a1 minimising |s p| + |p f| (unfold about the line, clamp)."""
+    dx, dy, dz = a1[0] - a0[0], a1[1] - a0[1], a1[2] - a0[2]
+    L2 = dx * dx + dy * dy + dz * dz
+    if L2 < 1e-24:
+        return a0
+
+    def foot(p: Point) -> tuple[float, float]:
+        wx, wy, wz = p[0] - a0[0], p[1] - a0[1], p[2] - a0[2]
+        t = (wx * dx + wy * dy + wz * dz) / L2
+        return t, math.sqrt(max(0.0, (wx - t * dx) ** 2 + (wy - t * dy) ** 2 + (wz - t * dz) ** 2))
+
+    ts, ds = foot(s)
+    tf, df = foot(f)
+    t = ts + (tf - ts) * ds / (ds + df) if ds + df > 1e-12 else 0.5 * (ts + tf)
+    t = min(1.0, max(0.0, t))
+    return a0[0] + t * dx, a0[1] + t * dy, a0[2] + t * dz
+
+
+def _cumulative(pts: list[tuple[float, float]]) -> list[float]:
+    out = [0.0]
+    for (ax, ay), (bx, by) in zip(pts, pts[1:]):
+        out.append(out[-1] + math.hypot(bx - ax, by - ay))
+    return out
+
+
+def _wrap_2d(a: tuple[float, float], c: tuple[float, float], r: float, side: int) -> list[tuple[float, float]] | None:
+    """Vertices of the shortest way from a round the circle |x| = r on `side` to c.
+
+    The arc between the two tangent points as a circumscribed polygon
+    (consecutive vertices' joining edge is tangent to the circle, and so are
+    a -> first and last -> c). Empty when a sees c past the circle on that
+    side (the circle on the left of a -> c for side +1): on the other side the
+    way round is kept, as the search found it blocked (the circle is often one
+    end of a longer wall). None when a or c lies inside the circle.
+    """
+    da, dc = math.hypot(*a), math.hypot(*c)
+    if da <= r or dc <= r:
+        return None
+    # cross(c - a, centre - a) > 0: the centre lies left of a -> c.
+    left = (c[0] - a[0]) * (-a[1]) - (c[1] - a[1]) * (-a[0])
+    if _clear(a, c, r) and left * side >= 0:
+        return []
+    alpha_a = math.atan2(a[1], a[0]) + side * math.acos(min(1.0, r / da))
+    alpha_c = math.atan2(c[1], c[0]) - side * math.acos(min(1.0, r / dc))
+    sweep = (side * (alpha_c - alpha_a)) % (2 * math.pi)
+    # Steps of ARC_STEP_DEG, coarser where the polygon's extra length r sweep step^2 / 12 stays under ARC_TOL
+    # (a corner rounded by a small clearance needs few vertices).
+    step = max(math.radians(ARC_STEP_DEG), math.sqrt(12.0 * ARC_TOL / max(r * sweep, 1e-300)))
+    n = max(1, int(math.ceil(sweep / step - 1e-9)))
+    step = sweep / n
+    radius = r / math.cos(step / 2)
+    return [(radius * math.cos(alpha_a + side * (j + 0.5) * step), radius * math.sin(alpha_a + side * (j + 0.5) * step))
+            for j in range(n)]
+
+
+def _clear(a: tuple[float, float], b: tuple[float, float], r: float) -> bool:
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    dd = dx * dx + dy * dy
+    t = 0.0 if dd < 1e-18 else min(1.0, max(0.0, -(a[0] * dx + a[1] * dy) / dd))
+    x, y = a[0] + t * dx, a[1] + t * dy
+    return x * x + y * y >= r * r
+
+
+# ---------------------------------------------------------------- building the elements
+
+
+def _turn_side(pts: list[Point], prev: Point, nxt: Point, e1: Array, e2: Array) -> int:
+    """+1 when the run turns left (counter-clockwise round the axis it wraps) seen in the (e1, e2) plane."""
+    chain = np.asarray([prev, *pts, nxt], float)
+    xy = np.stack([chain @ e1, chain @ e2], axis=1)
+    d = np.diff(xy, axis=0)
+    total = float(np.sum(d[:-1, 0] * d[1:, 1] - d[:-1, 1] * d[1:, 0]))
+    return 1 if total >= 0 else -1
+
+
+_X, _Y, _Z = np.eye(3)
+
+
+def _axis(origin, u: Array, radius_at, run: list[Point], prev: Point, nxt: Point) -> _AxisWrap:
+    """An `_AxisWrap` round the line origin + w u (u a unit vector), its side read off the run."""
+    u = np.asarray(u, float)
+    if abs(u[2]) > 0.99:
+        e1, e2 = _X, _Y
+    else:
+        e1 = np.cross(u, _Z)
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(u, e1)
+    return _AxisWrap(np.asarray(origin, float), e1, e2, u, radius_at, _turn_side(run, prev, nxt, e1, e2), run)
+
+
+def _elements(world, path: Array, keys: list, margin: float) -> list:
+    by_id = {id(o): o for o in world.obstacles}
+    lo = world.bounds.min if world.bounds is not None else None
+    hi = world.bounds.max if world.bounds is not None else None
+    pts = [tuple(float(x) for x in p) for p in path]
+    out: list = []
+    i = 0
+    while i < len(pts):
+        key = keys[i]
+        obstacle = by_id.get(key[0]) if isinstance(key, tuple) and len(key) >= 2 and isinstance(key[1], str) else None
+        if obstacle is None or 0 == i or i == len(pts) - 1:
+            out.append(_Fixed([pts[i]]))
+            i += 1
+            continue
+        kind = key[1]
+        if isinstance(obstacle, (Box, Prism)) and kind in ("vertical", "top", "bottom"):
+            out.append(_edge_element(obstacle, margin, kind, key[2], lo, hi, pts[i - 1], pts[i], pts[i + 1]))
+            i += 1
+            continue
+        j = i
+        while j + 1 < len(pts) - 1 and _same_run(keys[j + 1], key):
+            j += 1
+        run = pts[i:j + 1]
+        element = _wrap_element(obstacle, kind, margin, run, pts[i - 1], pts[j + 1])
+        out.append(element if element is not None else _Fixed(run))
+        i = j + 1
+    return out
+
+
+def _same_run(key, first) -> bool:
+    return isinstance(key, tuple) and len(key) >= 2 and key[:2] == first[:2]
+
+
+def _edge_element(obstacle, margin: float, kind: str, index: int, lo, hi, prev: Point, v: Point, nxt: Point):
+    """The vertex on a grown edge: slid along the mitred edge, or wrapped round the rounded one.
+
+    The obstacle grown by the clearance has its edges rounded with radius
+    `margin`; where that radius is worth the vertices (`ARC_TOL`), the vertex
+    becomes a wrap round the original edge, as the grid reference paths use.
+    """
+    a0, a1 = _edge_of(obstacle, margin, kind, index, lo, hi)
+    if margin < 10 * ARC_TOL:  # the mitre's extra length, under 0.43 margin per corner, is negligible
+        return _Edge(a0, a1, [v])
+    b0, b1 = _edge_of(obstacle, 0.0, kind, index, None, None)
+    u = np.subtract(b1, b0)
+    u /= np.linalg.norm(u)
+    r = margin * _PAD
+    return _axis(b0, u, lambda w: r, [v], prev, nxt)
+
+
+def _edge_of(obstacle, margin: float, kind: str, index: int, lo, hi) -> tuple[Point, Point]:
+    from .subgoal3d import _extruded_frame
+
+    poly, zlo, zhi, _ = _extruded_frame(obstacle, margin)
+    if lo is not None:
+        zlo, zhi = max(zlo, float(lo[2])), min(zhi, float(hi[2]))
+    x0, y0 = (float(v) for v in poly[index])
+    if kind == "vertical":
+        return (x0, y0, zlo), (x0, y0, zhi)
+    x1, y1 = (float(v) for v in poly[(index + 1) % len(poly)])
+    z = zhi if kind == "top" else zlo
+    return (x0, y0, z), (x1, y1, z)
+
+
+def _wrap_element(obstacle, kind: str, margin: float, run: list[Point], prev: Point, nxt: Point):
+    if kind == "side" and isinstance(obstacle, Cylinder):
+        r = (obstacle.radius + margin) * _PAD
+        return _axis((obstacle.base[0], obstacle.base[1], 0.0), _Z, lambda z: r, run, prev, nxt)
+    if kind == "side" and isinstance(obstacle, Cone):
+        zlo, zhi = obstacle.z_range
+        slope = math.hypot(1.0, obstacle.radius / obstacle.height)
+
+        def radius_at(z: float) -> float:
+            base = obstacle.radius_at(min(max(z, zlo), zhi)) if z >= zlo else obstacle.radius
+            return max((base + margin * slope) * _PAD, margin * slope * _PAD + 1e-9)
+
+        return _axis((obstacle.base[0], obstacle.base[1], 0.0), _Z, radius_at, run, prev, nxt)
+    if kind == "cell" and isinstance(obstacle, Sphere):
+        c = np.asarray(obstacle.center, float)
+        hint = np.mean(np.asarray(run) - c, axis=0)
+        return _BallWrap(c, (obstacle.radius + margin) * _PAD, hint, run)
+    return None
+
+
+# ---------------------------------------------------------------- the sweeps
+
+
+def _flatten(elements: list) -> list[Point]:
+    return [p for e in elements for p in e.points]
+
+
+def _length(pts: list[Point]) -> float:
+    return sum(math.dist(p, q) for p, q in zip(pts, pts[1:]))
+
+
+def _sweep(elements: list, sweeps: int, rel_tol: float) -> int:
+    before = _length(_flatten(elements))
+    for n in range(1, sweeps + 1):
+        for k in range(1, len(elements) - 1):
+            a = next(e.points[-1] for e in reversed(elements[:k]) if e.points)
+            c = next(e.points[0] for e in elements[k + 1:] if e.points)
+            elements[k].update(a, c)
+        after = _length(_flatten(elements))
+        if before - after <= rel_tol * max(before, 1.0):
+            return n
+        before = after
+    return sweeps
+
+
+def pull_taut(world, path: Array, keys: list, margin: float, sweeps: int = 40,
+              rel_tol: float = 1e-10) -> Array | None:
+    """The shortest path through the sequence of features, certified by `world`; None when it is not free.
+
+    A single vertex (an edge point, or one that is no feature: a cone's
+    apex, a rim point, a plain point) may pin the string where it is not
+    needed; each is dropped in turn when its neighbours see each other and
+    the path pulled taut without it is free and shorter (the shortcut, at the
+    level of features). Segments are checked with the clearance raised by
+    half the sub-goal margin's epsilon, as `planner.tighten` does.
+    """
+    clearance = world.clearance + 0.5 * max(margin - world.clearance, 0.0)
+    elements = _elements(world, path, keys, margin)
+    _sweep(elements, sweeps, rel_tol)
+    best = np.array(_flatten(elements))
+    if not world.path_free(best, clearance):
+        return None
+    length = _length(_flatten(elements))
+    k = 1
+    while k < len(elements) - 1:
+        if isinstance(elements[k], (_Edge, _Fixed)) and len(elements[k].points) == 1:
+            a = next(e.points[-1] for e in reversed(elements[:k]) if e.points)
+            c = next(e.points[0] for e in elements[k + 1:] if e.points)
+            # An edge point is only worth a trial when its neighbours see each other; a lone point
+            # may sit between two wraps that will see each other once pulled again.
+            if isinstance(elements[k], _Fixed) or world.segment_free(a, c, clearance):
+                trial = [copy.copy(e) for e in elements[:k] + elements[k + 1:]]
+                _sweep(trial, sweeps, rel_tol)
+                pts = _flatten(trial)
+                if _length(pts) < length and world.path_free(pts, clearance):
+                    elements, best, length = trial, np.array(pts), _length(pts)
+                    continue
+        k += 1
+    return best
