@@ -17,9 +17,17 @@ Fixes, in order, until every arc fits and the whole curve keeps the clearance:
    W < R1: the turn cannot wait for the corner) and both turn the same way,
    the turn begins early: the two corners merge into the intersection of the
    incoming and outgoing lines, one turn starting before the first corner;
-4. otherwise the `replan` callable is asked for a polyline with a wider
+4. the vertical manoeuvre (3D paths with R2 > 0; the paper's W < R1 and
+   D < R1, where no horizontal turn fits the passage): a ground-track turn
+   whose arc still cuts the clearance keeps its arc of radius R1 but is
+   flown level at the lowest altitude where that arc is clear (over the
+   obstacle it cut, at most at the ceiling), climbing to it on the line
+   before the turn and descending from it on the line after, with profile
+   arcs of radius R2 and at most `VERTICAL_CLIMB_DEG` of climb; the
+   passage is entered from above. Its corners are labelled "vertical";
+5. otherwise the `replan` callable is asked for a polyline with a wider
    detour, and the fixes run again on it;
-5. when that fails too, `TurnFailure` names the corner.
+6. when that fails too, `TurnFailure` names the corner.
 
 The curve is checked by the collision world as chains of short capsules whose
 radius is the clearance plus each chord's sagitta, so the clearance holds on
@@ -42,6 +50,7 @@ MAX_STEP_DEG = 4.0  # per plane; a corner turning in both stays under 10 degrees
 SPARSE_MAX_TURN_DEG = 60.0  # an arc's autopilot waypoints (FlyablePath.sparse) are at most this far apart
 RADIUS_PAD = 1.005  # arcs are flown a little wider than the limit, absorbing chord/arc rounding
 PROFILE_PAD = 1.02
+VERTICAL_CLIMB_DEG = 30.0  # steepest climb and descent of the vertical manoeuvre (fix 4)
 Replan = Callable[[float], Optional[Array]]
 
 
@@ -70,7 +79,7 @@ class FlyablePath:
     polyline: Array  # (n, d): the corners the arcs round, after fixes
     original: Array  # (n0, d): the polyline given
     arcs: tuple[Arc, ...]
-    fixes: tuple[str, ...]  # per interior corner of `polyline`: "arc", "pushed", "early", ...
+    fixes: tuple[str, ...]  # per interior corner of `polyline`: "arc", "pushed", "vertical"
     length: float
     replanned: bool = False
     sparse: Optional[Array] = None  # (k, d): the autopilot's waypoints, a subset of `waypoints`; see sparse_waypoints
@@ -128,10 +137,12 @@ class _Fillet:
         centers, starts, ends = pts.copy(), pts.copy(), pts.copy()
         for i in range(1, n - 1):
             a, b = u[i - 1], u[i]
-            th = math.acos(max(-1.0, min(1.0, float(a @ b))))
+            cross = float(a[0] * b[1] - a[1] * b[0])
+            # atan2, not acos: exact near 0, so a vertex inserted on a straight line turns by 0, not 1e-8.
+            th = math.atan2(abs(cross), float(a @ b))
             if th < 1e-9 or radius <= 0:
                 continue
-            sg = 1.0 if a[0] * b[1] - a[1] * b[0] >= 0 else -1.0
+            sg = 1.0 if cross >= 0 else -1.0
             t = radius * math.tan(th / 2)
             theta[i], sign[i], tangent[i] = th, sg, t
             starts[i] = pts[i] - t * a
@@ -315,8 +326,11 @@ def _line_intersection(p1: Array, d1: Array, p2: Array, d2: Array) -> Array | No
     return p1 + t[0] * d1
 
 
-def _merge(poly: Array, curve: _Curve, seg: int) -> Array | None:
-    """The turn begins early: ground vertices seg and seg+1 become the meeting point of their outer lines."""
+def _merge(poly: Array, curve: _Curve, seg: int) -> tuple[Array, list[int]] | None:
+    """The turn begins early: ground vertices seg and seg+1 become the meeting point of their outer lines.
+
+    Returns the new polyline and the indices of `poly` it dropped.
+    """
     g = curve.ground
     n = len(g.pts)
     i, j = seg, seg + 1
@@ -330,16 +344,19 @@ def _merge(poly: Array, curve: _Curve, seg: int) -> Array | None:
     new[keep_i, :2] = x
     if poly.shape[1] == 3:
         new[keep_i, 2] = 0.5 * (poly[keep_i, 2] + poly[curve.groups[j][-1], 2])
-    return np.delete(new, drop, axis=0)
+    return np.delete(new, drop, axis=0), drop
 
 
 def _ground_corner_to_poly(curve: _Curve, gi: int) -> int:
     return curve.groups[gi][0]
 
 
-def _fix(poly: Array, world, r1: float, r2: float, max_rounds: int = 24) -> tuple[_Curve | None, Array, list, TurnFailure | None]:
+def _fix(poly: Array, world, r1: float, r2: float, max_rounds: int = 24,
+         marks: dict[int, str] | None = None) -> tuple[_Curve | None, Array, list, TurnFailure | None]:
+    """Fixes 1-3 on `poly`. `marks` labels vertices (by index) whatever the fixes do to them."""
     pushes: dict[tuple[str, int], int] = {}
     fixes: dict[int, str] = {}
+    marks = dict(marks or {})
     for _ in range(max_rounds):
         curve = _build(poly, r1, r2)
         over = curve.ground.overflow()
@@ -352,7 +369,8 @@ def _fix(poly: Array, world, r1: float, r2: float, max_rounds: int = 24) -> tupl
                 return None, poly, [], TurnFailure(k, tuple(map(float, poly[k])),
                                                    f"the turn at corner {k} does not fit: its arc of radius {r1:g} "
                                                    f"needs {over[bad_seg]:.3g} more room along the path")
-            poly = merged
+            poly, drop = merged
+            marks = {i - sum(d < i for d in drop): m for i, m in marks.items() if i not in drop}
             fixes = {}
             continue
         if curve.profile is not None:
@@ -368,7 +386,7 @@ def _fix(poly: Array, world, r1: float, r2: float, max_rounds: int = 24) -> tupl
         if not bad:
             labels = []
             for i in range(1, len(poly) - 1):
-                labels.append(fixes.get(i, "arc"))
+                labels.append(marks.get(i) or fixes.get(i, "arc"))
             return curve, poly, labels, None
         changed = False
         done: set = set()
@@ -398,6 +416,191 @@ def _fix(poly: Array, world, r1: float, r2: float, max_rounds: int = 24) -> tupl
             return None, poly, [], TurnFailure(k, tuple(map(float, poly[k])),
                                                f"the turn at corner {k} would leave the bounds")
     return None, poly, [], TurnFailure(0, tuple(map(float, poly[0])), "corner fixes did not settle")
+
+
+# ---------------------------------------------------------------- fix 4: the vertical manoeuvre
+
+
+def _settled(poly: Array, r1: float, r2: float) -> tuple[Array, _Curve] | None:
+    """Fix 3 alone: merge overrunning turns until every ground arc fits its segments (None when one cannot)."""
+    for _ in range(len(poly) + 1):
+        curve = _build(poly, r1, r2)
+        over = curve.ground.overflow()
+        if not len(over) or float(over.max()) <= 1e-9:
+            return poly, curve
+        merged = _merge(poly, curve, int(np.argmax(over)))
+        if merged is None:
+            return None
+        poly = merged[0]
+    return None
+
+
+def _flat_free(world, xy: Array, z: float, clearance: float) -> bool:
+    pts = np.column_stack([xy, np.full(len(xy), z)])
+    return all(world.segment_free(p, q, clearance=clearance) for p, q in zip(pts[:-1], pts[1:]))
+
+
+def _top_altitude(world) -> float:
+    """The highest altitude the manoeuvre may use: the scene's ceiling, else just above every obstacle."""
+    bounds = getattr(world, "bounds", None)
+    if bounds is not None:
+        return float(bounds.max[2])
+    tops = [float(o.aabb()[1][2]) for o in world.obstacles]
+    return (max(tops) if tops else 0.0) + world.clearance + 1.0
+
+
+def _lift(poly: Array, curve: _Curve, lo: int, hi: int, world, r2: float) -> tuple[Array | None, list[int], str]:
+    """Ground corners lo..hi flown at one altitude Z over what their arcs cut, climbing to it and descending.
+
+    Z is the lowest altitude (bisection) at which the ground track from
+    `lead` before the first arc to `lead` after the last, flown level, keeps
+    the clearance plus three sagittas (the capsules the final check puts
+    round the same arc, whatever its samples, then lie inside the ones
+    tested here). On the straight line before the first arc two vertices are
+    inserted: c, where the climb leaves the original profile, and a, where it
+    reaches Z (a climb of at most VERTICAL_CLIMB_DEG, shallower when the
+    height is small, so that both its profile arcs of radius R2 fit); b and
+    d mirror them after the last arc. Without room for c the climb starts
+    at the vertex before, if that is no steeper. Inserted vertices lie on the
+    ground track's straight lines, so the ground track keeps its arcs of
+    radius R1 and turns nowhere else. Returns the new polyline, the indices
+    of the manoeuvre's vertices in it, and a reason when there is none.
+    """
+    g = curve.ground
+    r2p = r2 * PROFILE_PAD
+    gmax = math.radians(VERTICAL_CLIMB_DEG)
+    # The level stretch reaches `lead` beyond the arcs: room for the profile arc at a (and b), and far enough
+    # that the sparse waypoints a, v1, v2 (tangent polygon) keep a circumradius of at least R1.
+    lead = max(1.05 * r2p * math.tan(gmax / 2), 0.5 * g.radius)
+    s_in0, s_a_arc = float(g.knots[2 * lo - 2]), float(g.knots[2 * lo - 1])  # straight before: B_{lo-1} .. A_lo
+    s_b_arc, s_out1 = float(g.knots[2 * hi]), float(g.knots[2 * hi + 1])  # straight after: B_hi .. A_{hi+1}
+    lead_a = min(lead, s_a_arc - s_in0)
+    lead_b = min(lead, s_out1 - s_b_arc)
+    step = math.radians(MAX_STEP_DEG)
+    s_all = g.arc_samples(step)
+    s0, s1 = s_a_arc - lead_a, s_b_arc + lead_b
+    s = np.unique(np.concatenate([[s0, s1], s_all[(s_all > s0) & (s_all < s1)]]))
+    xy = g.evaluate(s)
+    sag = g.radius * (1 - math.cos(step / 2))
+    tube = world.clearance + 3 * sag + 1e-6
+    members = [i for gi in range(lo, hi + 1) for i in curve.groups[gi]]
+    z_base = float(max(poly[i, 2] for i in members))
+    top = _top_altitude(world)
+    k = curve.groups[lo][0]
+    if top < z_base or not _flat_free(world, xy, top, tube):
+        where = f"the ceiling (z = {top:g})" if getattr(world, "bounds", None) is not None else "the obstacles"
+        return None, [], f"no level turn at corner {k} below {where} keeps the clearance"
+    if _flat_free(world, xy, z_base, tube):
+        z_fly = z_base
+    else:
+        z_lo, z_fly = z_base, top  # blocked, free
+        for _ in range(60):
+            if z_fly - z_lo <= 1e-7 * (1.0 + abs(z_fly)):
+                break
+            mid = 0.5 * (z_lo + z_fly)
+            if _flat_free(world, xy, mid, tube):
+                z_fly = mid
+            else:
+                z_lo = mid
+
+    def ground_point(si: float) -> Array:
+        return g.evaluate(np.array([si]))[0]
+
+    def side(gi_from: int, i_from: int, i_to: int, s_level: float, s_stop: float,
+             sense: float) -> list[Array] | None:
+        """Vertices on the straight from poly[i_from] towards poly[i_to], nearest i_from first: the climb's
+        foot (when there is room for it) and the level end; None when the climb would be too steep."""
+        q, p = poly[i_from], poly[i_to]
+        span = float(np.linalg.norm(p[:2] - q[:2]))
+
+        def z_orig(si: float) -> float:
+            t = float(np.linalg.norm(ground_point(si) - q[:2])) / span if span > 0 else 0.0
+            return float(q[2] + min(max(t, 0.0), 1.0) * (p[2] - q[2]))
+
+        level = np.array([*ground_point(s_level), max(z_fly, z_orig(s_level))])
+        dh = z_fly - z_orig(s_level)
+        if dh <= 1e-9:
+            return [level]
+        foot_s = s_level
+        for _ in range(4):  # the foot's own altitude depends on where it is; the original slope is mild
+            dh = max(z_fly - z_orig(foot_s), 1e-9)
+            gamma = min(gmax, math.acos(max(-1.0, 1.0 - dh / (2.2 * r2p))))
+            foot_s = s_level - sense * dh / math.tan(gamma)
+        room = sense * (foot_s - s_stop) - r2p * math.tan(gamma / 2)
+        if room >= 0:
+            return [np.array([*ground_point(foot_s), z_orig(foot_s)]), level]
+        # No room for the foot: the climb starts at the neighbouring vertex itself, if not too steep.
+        run = abs(s_level - float(g.mid_s[gi_from]))
+        if run <= 0 or math.atan2(z_fly - float(q[2]), run) > gmax + 1e-9:
+            return None
+        return [level]
+
+    i_in_q, i_in_p = curve.groups[lo - 1][-1], curve.groups[lo][0]
+    i_out_p, i_out_q = curve.groups[hi][-1], curve.groups[hi + 1][0]
+    before = side(lo - 1, i_in_q, i_in_p, s0, s_in0, 1.0)  # [c, a] in flight order
+    after = side(hi + 1, i_out_q, i_out_p, s1, s_out1, -1.0)  # [d, b]: reversed below
+    if before is None or after is None:
+        return None, [], (f"the climb to z = {z_fly:.4g} over corner {k} does not fit within "
+                          f"{VERTICAL_CLIMB_DEG:g} degrees of climb or descent")
+    after = after[::-1]
+    mid_part = poly[i_in_p:i_out_p + 1].copy()
+    mid_part[:, 2] = np.maximum(mid_part[:, 2], z_fly)
+    new = np.vstack([poly[:i_in_p], np.array(before), mid_part, np.array(after), poly[i_out_p + 1:]])
+    first = i_in_p
+    marked = list(range(first, first + len(before) + len(mid_part) + len(after)))
+    return new, marked, ""
+
+
+def _vertical(poly: Array, world, r1: float, r2: float) -> tuple[tuple | None, str]:
+    """Fix 4 (3D, r2 > 0): fly the ground-track turns whose arcs cut the clearance over it, at one level.
+
+    Runs of consecutive ground corners whose plain arcs (after fix 3) cut the
+    clearance are lifted by `_lift`; each run alone is tried first (fix 2
+    may still mend the others), then all of them. Every candidate goes
+    through `_fix` again, so the climbs, the descents and the level turns
+    are certified like any other curve. Returns (curve, polyline, labels)
+    or None, and why the manoeuvre failed ("" when it does not apply: a
+    ground turn that does not fit its segments, or no arc cutting the
+    clearance).
+    """
+    settled = _settled(poly, r1, r2)
+    if settled is None:
+        return None, ""
+    base, curve = settled
+    bad_arcs = sorted({int(curve.h_arc[k]) for k in _colliding_chords(curve, world) if curve.h_arc[k] >= 0})
+    if not bad_arcs:
+        return None, ""
+    runs: list[list[int]] = []
+    for gi in bad_arcs:
+        if runs and gi == runs[-1][-1] + 1:
+            runs[-1].append(gi)
+        else:
+            runs.append([gi])
+    options = [[r] for r in runs] + ([runs] if len(runs) > 1 else [])
+    reason = ""
+    for option in options:
+        new, marks = base, []
+        for run in reversed(option):  # from the end, so earlier indices stay valid
+            lifted, marked, why = _lift(new, _build(new, r1, r2) if marks else curve, run[0], run[-1], world, r2)
+            if lifted is None:
+                reason = why
+                break
+            shift = len(lifted) - len(new)
+            marks = marked + [m + shift for m in marks]
+            new = lifted
+        else:
+            if not all(world.in_bounds(p) for p in new):
+                reason = "the manoeuvre would leave the bounds"
+                continue
+            fixed_curve, fixed, labels, failure = _fix(new, world, r1, r2, marks={m: "vertical" for m in marks})
+            if fixed_curve is not None and all(world.in_bounds(p) for p in fixed_curve.points):
+                return (fixed_curve, fixed, labels), ""
+            names = ", ".join(str(curve.groups[gi][0]) for run in option for gi in run)
+            detail = ("it would leave the bounds" if fixed_curve is not None
+                      else failure.reason if failure else "its fixes do not settle")
+            reason = (f"flying corner {names} level at z = {float(new[marks, 2].max()):.4g} fails: {detail} "
+                      f"(corner numbers there count the manoeuvre's added vertices)")
+    return None, reason
 
 
 def _arcs(curve: _Curve, poly: Array) -> tuple[Arc, ...]:
@@ -432,7 +635,8 @@ def _arcs(curve: _Curve, poly: Array) -> tuple[Arc, ...]:
     return tuple(sorted(out, key=lambda a: a.corner))
 
 
-def sparse_waypoints(curve: _Curve, world, max_turn_deg: float = SPARSE_MAX_TURN_DEG) -> Array:
+def sparse_waypoints(curve: _Curve, world, max_turn_deg: float = SPARSE_MAX_TURN_DEG,
+                     profile_corners: Array | None = None) -> Array:
     """The few waypoints an autopilot needs to fly `curve` (start, corners, goal).
 
     Each ground-track arc (radius R, angle theta) is split into n =
@@ -448,6 +652,11 @@ def sparse_waypoints(curve: _Curve, world, max_turn_deg: float = SPARSE_MAX_TURN
     between vertices it goes linearly. When a straight line between
     vertices does not keep the world's clearance, the arcs' own samples are
     kept instead (`_sparse_samples`).
+
+    `profile_corners` (polyline vertices on the ground track's straight
+    lines, such as the vertical manoeuvre's, fix 4) are kept too, in their
+    place along the track: there the autopilot's climb or descent begins or
+    ends.
     """
     pts = curve.points
     m = len(pts)
@@ -456,7 +665,10 @@ def sparse_waypoints(curve: _Curve, world, max_turn_deg: float = SPARSE_MAX_TURN
     g = curve.ground
     h = curve.h_arc
     limit = math.radians(max_turn_deg)
-    out = [pts[0]]
+    out = [(0.0, pts[0])]  # (ground-track distance, waypoint)
+    for p in (() if profile_corners is None else profile_corners):
+        d = np.linalg.norm(g.pts - p[:2], axis=1)
+        out.append((float(g.mid_s[int(np.argmin(d))]), np.asarray(p, float)))
     k = 0
     while k < m - 1:
         gi = int(h[k])
@@ -477,15 +689,16 @@ def sparse_waypoints(curve: _Curve, world, max_turn_deg: float = SPARSE_MAX_TURN
         order = np.argsort(ang) if total < 0 else slice(None)
         for a in mids:
             xy = c + dist * np.array([math.cos(a), math.sin(a)])
+            s_mid = float(g.knots[2 * gi - 1] + g.radius * abs(a - ang[0]))
             if pts.shape[1] == 3:
                 zs = pts[k:j + 1, 2]
                 z = float(np.interp(a, ang[order], zs[order]))
-                out.append(np.array([xy[0], xy[1], z]))
+                out.append((s_mid, np.array([xy[0], xy[1], z])))
             else:
-                out.append(xy)
+                out.append((s_mid, xy))
         k = j
-    out.append(pts[-1])
-    sparse = np.array(out)
+    out.append((g.length + 1.0, pts[-1]))
+    sparse = np.array([p for _, p in sorted(out, key=lambda e: e[0])])
     if all(world.segment_free(a, b, clearance=world.clearance) for a, b in zip(sparse[:-1], sparse[1:])):
         return sparse
     return _sparse_samples(curve, world, max_turn_deg)
@@ -525,8 +738,9 @@ def make_flyable(polyline, world, r1: float, r2: float, replan: Replan | None = 
     `world` is the scene's `CollisionWorld` (its clearance is kept along the
     arcs). `replan(widen)` may return a polyline planned with every detour
     widened by `widen`; it is asked with widen = R, then 2R, when the fixes
-    cannot make a corner flyable. Returns a `FlyablePath`, or a `TurnFailure`
-    naming the corner.
+    (the vertical manoeuvre included, for 3D paths with r2 > 0) cannot make
+    a corner flyable. Returns a `FlyablePath`, or a `TurnFailure` naming the
+    corner.
     """
     original = np.asarray(polyline, float)
     r2_eff = r2 if original.shape[1] == 3 else 0.0
@@ -538,11 +752,23 @@ def make_flyable(polyline, world, r1: float, r2: float, replan: Replan | None = 
         if len(poly) < 2:
             break
         curve, fixed, labels, failure_now = _fix(poly.copy(), world, r1, r2_eff)
+        if curve is None and r2_eff > 0:
+            found, why = _vertical(poly.copy(), world, r1, r2_eff)
+            if found is not None:
+                curve, fixed, labels = found
+            elif failure_now is not None and why:
+                failure_now = TurnFailure(failure_now.corner, failure_now.point,
+                                          f"{failure_now.reason}; vertical manoeuvre: {why}")
         if curve is not None:
             pts = curve.points
             length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+            # The vertical manoeuvre's climb and descent vertices (on the ground track's straight lines) are
+            # kept as autopilot waypoints.
+            on_line = [i for gi, group in enumerate(curve.groups) for i in group
+                       if curve.ground.theta[gi] == 0 and 0 < i < len(fixed) - 1 and labels[i - 1] == "vertical"]
+            profile_corners = fixed[on_line]
             return FlyablePath(pts, fixed, original, _arcs(curve, fixed), tuple(labels), length, replanned,
-                               sparse=sparse_waypoints(curve, world))
+                               sparse=sparse_waypoints(curve, world, profile_corners=profile_corners))
         failure = failure if failure is not None else failure_now
         if replan is not None and tried < 2:
             tried += 1

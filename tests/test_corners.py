@@ -161,3 +161,106 @@ def test_sparse_waypoints_keep_the_clearance_round_an_obstacle_and_in_3d():
     assert sp3.shape[1] == 3 and np.allclose(sp3[[0, -1]], fp3.waypoints[[0, -1]])
     assert analytic_clearance([box], sp3) >= 0.5 - 1e-6
     assert sp3[:, 2].min() >= 2 - 1e-9 and sp3[:, 2].max() <= 6 + 1e-9
+
+
+# ---------------------------------------------------------------- the narrow passage: the vertical manoeuvre (fix 4)
+#
+# Paper Sec. 2.2, Fig. 2: flying along +y at x = 0, the vehicle turns left into a passage along -x of width D
+# whose entrance is W from its line. With W < R1 and D < R1 no horizontal arc of radius R1 gets in.
+
+R1, R2, CLEAR = 10.0, 4.0, 0.5
+W, D, WALL_TOP, Z0 = 3.0, 4.0, 8.0, 3.0
+SOUTH = Box((-W - 25.0, -12.5, WALL_TOP / 2), (50.0, 25.0, WALL_TOP))  # x <= -W, y <= 0: inside the turn
+NORTH = Box((-W - 25.0, D + 12.5, WALL_TOP / 2), (50.0, 25.0, WALL_TOP))  # x <= -W, y >= D
+PASSAGE = np.array([[0.0, -30.0, Z0], [0.0, D / 2, Z0], [-30.0, D / 2, Z0]])
+
+
+def _passage_world(ceiling: float, extra=()):
+    from planner.scene import Bounds
+
+    bounds = Bounds((-45.0, -40.0, 0.0), (20.0, 35.0, ceiling))
+    return CollisionWorld([SOUTH, NORTH, *extra], CLEAR, 3, bounds), bounds
+
+
+def _in_bounds(bounds, pts):
+    return bool(np.all(pts >= bounds.lo - 1e-9) and np.all(pts <= bounds.hi + 1e-9))
+
+
+def test_narrow_passage_is_entered_by_the_vertical_manoeuvre():
+    assert W < R1 and D < R1
+    world, bounds = _passage_world(20.0)
+    assert world.path_free(PASSAGE)
+    # Without R2 the same corner has only fixes 1-3 (arc, push, early turn), and none of them fits.
+    assert isinstance(make_flyable(PASSAGE, world, R1, 0.0), TurnFailure)
+
+    fp = make_flyable(PASSAGE, world, R1, R2)
+    assert isinstance(fp, FlyablePath) and not fp.replanned
+    assert "vertical" in fp.fixes
+    turn = [a for a in fp.arcs if a.plane == "horizontal"]
+    assert len(turn) == 1 and turn[0].angle_deg == pytest.approx(90) and turn[0].radius >= R1
+    assert fp.fixes[turn[0].corner - 1] == "vertical"
+
+    pts = fp.waypoints
+    assert np.allclose(pts[0], PASSAGE[0]) and np.allclose(pts[-1], PASSAGE[-1])
+    # No two consecutive waypoints share a ground position (that would hide a ground-track corner from the
+    # circumradius check), and the profile arcs are really flown (finite radius near R2).
+    assert np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1).min() > 1e-6
+    h, v = curvature_radii(pts)
+    assert h >= R1 and v >= R2 and v < 1.5 * R2
+    assert analytic_clearance([SOUTH, NORTH], pts) >= CLEAR - 1e-6
+    assert _in_bounds(bounds, pts)
+    # Over the inner wall's footprint the path is above its top plus the clearance; in the passage it is back
+    # down at the original altitude.
+    over = (pts[:, 0] < -W) & (pts[:, 1] < 0)
+    assert over.any() and pts[over, 2].min() >= WALL_TOP + CLEAR - 1e-6
+    inside = pts[:, 0] < -27.0
+    assert inside.any() and np.allclose(pts[inside, 2], Z0)
+    d = np.diff(pts, axis=0)
+    climb = np.degrees(np.arctan2(np.abs(d[:, 2]), np.linalg.norm(d[:, :2], axis=1)))
+    assert climb.max() <= 30.0 + 1e-6
+
+    sp = _sparse(fp)
+    assert len(sp) < len(pts) / 4
+    assert np.allclose(sp[[0, -1]], pts[[0, -1]])
+    assert analytic_clearance([SOUTH, NORTH], sp) >= CLEAR - 1e-6
+    assert _in_bounds(bounds, sp)
+    assert curvature_radii(sp)[0] >= R1
+    assert sp[:, 2].max() >= WALL_TOP + CLEAR - 1e-6
+    # The autopilot climbs where the path does: its waypoints include the climb's foot and top on the line.
+    on_line = sp[(np.abs(sp[:, 0]) < 1e-9) & (sp[:, 1] < -10)]
+    assert {round(float(z), 6) for z in on_line[:, 2]} >= {Z0, round(float(sp[:, 2].max()), 6)}
+
+
+def test_vertical_manoeuvre_under_a_low_ceiling_is_an_infeasible_turn_naming_the_corner():
+    world, _ = _passage_world(WALL_TOP + CLEAR - 0.2)  # no room over the wall
+    asked = []
+    out = make_flyable(PASSAGE, world, R1, R2, replan=lambda widen: asked.append(widen))
+    assert isinstance(out, TurnFailure)
+    assert out.corner == 1 and "corner 1" in out.reason and "ceiling" in out.reason
+    assert asked == [R1]  # the manoeuvre failed, so a wider detour was asked for (and there was none)
+
+
+def test_vertical_manoeuvre_into_a_roofed_tunnel_is_an_infeasible_turn():
+    roof = Box((-W - 25.0, D / 2, WALL_TOP - 0.5), (50.0, D + 2.0, 1.0))  # closes the passage from above
+    world, _ = _passage_world(20.0, extra=(roof,))
+    assert world.path_free(PASSAGE)
+    out = make_flyable(PASSAGE, world, R1, R2)
+    assert isinstance(out, TurnFailure) and out.corner == 1
+    assert "flying corner 1 level at z" in out.reason and "cannot keep the clearance" in out.reason
+
+
+def test_plan_reports_infeasible_turn_for_the_narrow_passage_under_a_low_ceiling():
+    from planner.plan import plan
+    from planner.result import Status
+    from planner.scene import Scene
+
+    scene = Scene.from_dict({
+        "format": 1, "name": "narrow-passage", "dim": 3,
+        "bounds": {"min": [-45, -40, 0], "max": [20, 35, WALL_TOP + CLEAR - 0.2]},
+        "start": [0, -30, Z0], "goal": [-30, D / 2, Z0],
+        "vehicle": {"clearance": CLEAR, "r1": R1, "r2": R2},
+        "obstacles": [{"type": "box", "center": [-W - 30, -25, 4], "size": [60, 50, 8]},
+                      {"type": "box", "center": [-W - 30, D + 25, 4], "size": [60, 50, 8]}]})
+    r = plan(scene)
+    assert r.status == Status.INFEASIBLE_TURN
+    assert "corner" in r.reason and "vertical manoeuvre" in r.reason and "ceiling" in r.reason
