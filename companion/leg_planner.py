@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.fence import FenceWorld
+from companion.flyby import FlyBy
 from companion.limits import LimitsConfig, LimitsError, VehicleKind, VehicleLimits, derive_limits
 from companion.mavlink.heartbeat import Autopilot, Flavour
 from companion.mission import LegFailure, PlanLeg
@@ -73,14 +74,16 @@ def acceptance_radius_m(params: Mapping[str, float]) -> float:
 
 
 def corner_cut_m(acceptance_m: float, r1_m: float) -> float:
-    """How far inside a planned turn of radius R1 the vehicle flies when it turns `acceptance_m` early.
+    """The fixed wing's extra clearance: the sagitta of a chord of sqrt(2) A across an arc of radius R1.
 
-    Waypoints on the planned arc that lie within the acceptance radius are
-    skipped, so the vehicle flies chords across the arc; it may switch up to
-    A before one waypoint and aim at one about A beyond it, so the bound is
-    the sagitta of a chord of sqrt(2) A: A^2 / (4 R1), twice that of a chord
-    of A (A / 2 when A >= 2 R1). The simulated ArduPlane (pure pursuit,
-    WP_RADIUS 90 m, R1 60 m) stays clear with it; A^2 / (8 R1) was not enough.
+    A^2 / (4 R1) (A / 2 when A >= 2 R1) is how far inside a planned arc a
+    vehicle flies that switches waypoints `acceptance_m` early and chords
+    across the arc. The corners' lead points (companion/flyby.py) make the
+    vehicle start each turn where the planned arc starts, so on the
+    simulated plane's model the track keeps the fence's clearance without
+    it; the path keeps this much more as a buffer for what that model does
+    not have (wind, an autopilot that follows the line between waypoints or
+    scales its switching distance with the turn angle).
     """
     if acceptance_m <= 0 or r1_m <= 0:
         return 0.0
@@ -89,13 +92,26 @@ def corner_cut_m(acceptance_m: float, r1_m: float) -> float:
     return acceptance_m ** 2 / (4 * r1_m)
 
 
+def flyby_for(limits: VehicleLimits, params: Mapping[str, float], world: FenceWorld) -> FlyBy | None:
+    """The fixed wing's fly-by turns (acceptance radius, tightest turn) for its corners' lead points.
+
+    None for a multicopter (it slows down for its waypoints) or when no
+    acceptance radius parameter is present. See companion/flyby.py.
+    """
+    accept = acceptance_radius_m(params)
+    if not limits.kind.is_fixed_wing or accept <= 0:
+        return None
+    return FlyBy(accept, limits.tightest_turn_m, world)
+
+
 @dataclass(frozen=True)
 class LegPlanner:
     """Plans one leg at a time in `world` with the vehicle's turning radii; the `PlanLeg` mission.py calls.
 
-    `extra_clearance_m` widens the clearance for the path (the corner cut of
-    a vehicle that turns before its waypoints); a leg whose ends lie within
-    the widened clearance is planned with the fence's own clearance instead.
+    `extra_clearance_m` widens the clearance for the path (a fixed wing's
+    buffer, `corner_cut_m`); a leg whose ends lie within the widened
+    clearance, or that cannot be planned with it, is planned with the
+    fence's own clearance instead.
     """
 
     world: FenceWorld

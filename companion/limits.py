@@ -92,6 +92,12 @@ class VehicleLimits:
     clearance_m: float
     max_pitch_deg: float | None
     sources: tuple[str, ...]
+    bank_turn_m: float | None = None  # fixed wing: V^2 / (g tan phi), the tightest turn (R1 before the loiter bound)
+
+    @property
+    def tightest_turn_m(self) -> float:
+        """The radius the vehicle turns at when it turns as hard as it may (R1 when not known)."""
+        return self.bank_turn_m if self.bank_turn_m is not None else self.r1_m
 
     def describe(self) -> str:
         """One line for logs and STATUSTEXT."""
@@ -162,9 +168,10 @@ def derive_limits(kind: VehicleKind, params: Mapping[str, float], config: Limits
         r2 = _nonnegative(v, name)
 
     max_pitch = None
+    bank_turn = None
     if kind.is_fixed_wing:
         if r1 is None:
-            r1 = _plane_r1(kind, p, speed, notes)
+            r1, bank_turn = _plane_r1(kind, p, speed, notes)
         if r2 is None:
             name = "TECS_VERT_ACC" if kind is VehicleKind.ARDUPLANE else "FW_T_VERT_ACC"
             a_v, _ = p.need("R2", (name, 1.0, "m/s^2"))
@@ -195,7 +202,7 @@ def derive_limits(kind: VehicleKind, params: Mapping[str, float], config: Limits
     if margin is not None and margin[0] > clearance:
         clearance = margin[0]
     return VehicleLimits(kind, float(r1), float(r2), float(speed), clearance, max_pitch,
-                         tuple(p.used + notes))
+                         tuple(p.used + notes), bank_turn)
 
 
 def _nonnegative(value: float, name: str) -> float:
@@ -214,7 +221,8 @@ def _speed(kind: VehicleKind, p: _Params) -> tuple[float, str]:
     return p.need("speed", ("MPC_XY_CRUISE", 1.0, "m/s"))
 
 
-def _plane_r1(kind: VehicleKind, p: _Params, speed: float, notes: list[str]) -> float:
+def _plane_r1(kind: VehicleKind, p: _Params, speed: float, notes: list[str]) -> tuple[float, float]:
+    """(R1, the bank-limited radius it was raised from)."""
     if kind is VehicleKind.ARDUPLANE:
         phi, name = p.need("R1", ("ROLL_LIMIT_DEG", 1.0, "deg"), ("LIM_ROLL_CD", 0.01, "cdeg"))
         loiter = p.first(("WP_LOITER_RAD", 1.0, "m"))
@@ -223,12 +231,12 @@ def _plane_r1(kind: VehicleKind, p: _Params, speed: float, notes: list[str]) -> 
         loiter = p.first(("NAV_LOITER_RAD", 1.0, "m"))
     if not 0 < phi < 90:
         raise LimitsError(f"R1: parameter {name} = {phi:g} deg must be between 0 and 90")
-    r1 = speed**2 / (G_MS2 * math.tan(math.radians(phi)))
+    bank = r1 = speed**2 / (G_MS2 * math.tan(math.radians(phi)))
     notes.append(f"R1 = V^2 / (g tan {phi:g} deg) = {r1:.1f} m")
     if loiter is not None and abs(loiter[0]) > r1:
         r1 = abs(loiter[0])
         notes.append(f"R1 raised to |{loiter[1]}| = {r1:.1f} m")
-    return r1
+    return r1, bank
 
 
 def _copter_accel(kind: VehicleKind, p: _Params) -> tuple[float, str]:

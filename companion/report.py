@@ -45,6 +45,7 @@ class PlanSummary:
     original_length_m: float
     planned_length_m: float
     legs: int
+    leads: int = 0  # of the inserted waypoints, the fixed wing's lead points (companion/flyby.py)
 
     @property
     def length_change_pct(self) -> float:
@@ -57,9 +58,10 @@ def summarize(planned: PlannedMission, world: FenceWorld) -> PlanSummary:
     straight = [(leg.polyline_m[0], leg.polyline_m[-1]) for leg in planned.legs]
     original = sum(math.dist(a, b) for a, b in straight)
     new = sum(leg.length_m for leg in planned.legs)
-    broken = sum(1 for zone in world.zones if any(_breaks(zone, a, b, world.clearance_m) for a, b in straight))
+    broken = sum(1 for zone in world.zones if any(breaks(zone, a, b, world.clearance_m) for a, b in straight))
     positions = sum(1 for it in planned.items[1:] if it.is_position)
-    return PlanSummary(positions, planned.inserted_count, broken, original, new, len(planned.legs))
+    return PlanSummary(positions, planned.inserted_count, broken, original, new, len(planned.legs),
+                       planned.lead_count)
 
 
 # ---------------------------------------------------------------- zone tests on the straight legs
@@ -80,7 +82,7 @@ def _segment_distance(p: np.ndarray, q: np.ndarray, a: np.ndarray, b: np.ndarray
     return min(point_seg(p, a, b), point_seg(q, a, b), point_seg(a, p, q), point_seg(b, p, q))
 
 
-def _breaks(zone: FenceZone, start: Sequence[float], goal: Sequence[float], clearance_m: float) -> bool:
+def breaks(zone: FenceZone, start: Sequence[float], goal: Sequence[float], clearance_m: float) -> bool:
     """Whether the straight leg start->goal enters the zone or its clearance (leaves it, for inclusion)."""
     p, q = np.asarray(start[:2], float), np.asarray(goal[:2], float)
     if zone.kind == "circle" and not zone.inclusion:
@@ -103,7 +105,8 @@ def planned(summary: PlanSummary, uploaded: bool = True) -> Report:
     pct_text = f"{pct:+.1f}%" if abs(pct) < 10 else f"{pct:+.0f}%"
     text = f"{PREFIX}{summary.inserted} wp added, {summary.zones_avoided} zones avoided, {pct_text} length"
     what = "uploaded and verified" if uploaded else "planned (dry run, not uploaded)"
-    log = (f"mission {what}: {summary.legs} legs, {summary.inserted} waypoints added "
+    leads = f", {summary.leads} of them turn leads" if summary.leads else ""
+    log = (f"mission {what}: {summary.legs} legs, {summary.inserted} waypoints added{leads} "
            f"({summary.position_items} position items now), {summary.zones_avoided} zones avoided, "
            f"length {summary.original_length_m:.0f} m -> {summary.planned_length_m:.0f} m ({pct:+.1f}%)")
     return Report(text, log, INFO)

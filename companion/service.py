@@ -5,7 +5,8 @@ One pass (`Service.one_pass`):
 1. read parameters, home, fence and mission (`read_vehicle`);
 2. plan (`plan_vehicle`, no I/O): fence -> FenceWorld, parameters -> R1/R2,
    every leg through `leg_planner.plan_leg`, `mission.plan_mission` splices
-   the waypoints in; bad input is refused here, before anything is sent;
+   the waypoints in (and, for a fixed wing, a lead point before every corner:
+   `flyby`); bad input is refused here, before anything is sent;
 3. back up, upload, read back, retry, restore (`upload.upload_verified`);
 4. tell the ground station (STATUSTEXT) and the log (`report`).
 
@@ -32,7 +33,7 @@ from companion import report
 from companion.config import ServiceConfig
 from companion.fence import FenceError, FenceWorld, fence_to_world
 from companion.geodesy import GeoPoint
-from companion.leg_planner import LegPlanner, acceptance_radius_m, corner_cut_m, vehicle_limits
+from companion.leg_planner import LegPlanner, acceptance_radius_m, corner_cut_m, flyby_for, vehicle_limits
 from companion.limits import LimitsError, VehicleLimits
 from companion.mavlink.connection import ConnectConfig, Connection, connect
 from companion.mavlink.errors import LinkError
@@ -132,7 +133,8 @@ def plan_vehicle(snap: Snapshot, config: ServiceConfig, source: list[MissionItem
         limits = vehicle_limits(snap.autopilot, snap.params, config.limits)
         cut = corner_cut_m(acceptance_radius_m(snap.params), limits.r1_m) if limits.kind.is_fixed_wing else 0.0
         leg_planner = LegPlanner(world, limits.r1_m, limits.r2_m, config.planning.method, cut)
-        planned = plan_mission(mission, snap.home, leg_planner)
+        flyby = flyby_for(limits, snap.params, world)
+        planned = plan_mission(mission, snap.home, leg_planner, flyby.lead if flyby is not None else None)
     except FenceError as exc:
         raise PlanRefused(f"fence: {exc}") from exc
     except LimitsError as exc:

@@ -4,7 +4,10 @@ The result is checked with shapely, not the planner's geometry: every
 segment between consecutive position items keeps the margin from every
 exclusion zone and stays inside the inclusion fence by the margin, every
 non-position item survived in order, the corners at planned waypoints are
-flyable with R1, and the simulated vehicle's flown track never enters a zone.
+flyable with R1, and the simulated vehicle's flown track keeps the margin
+from every zone: the plane's whole track (its corners' lead points make it
+turn on the planned arcs, companion/flyby.py), the copter's within its
+acceptance radius (it cuts each corner by up to that much).
 """
 
 from __future__ import annotations
@@ -44,6 +47,29 @@ def zones_enu(fence, home):
             excl.append(Point(float(e), float(nn)).buffer(it.params[0], quad_segs=256))
         i += 1
     return excl, incl
+
+
+def without_leads(points):
+    """The position items without the fixed wing's lead points: a lead point lies on the incoming line
+    beyond its corner, so the point after it lies on the segment into it (the path doubles back)."""
+    out = []
+    for i, (seq, p) in enumerate(points):
+        if 0 < i < len(points) - 1:
+            a, b = points[i - 1][1][:2], points[i + 1][1][:2]
+            if LineString([a, p[:2]]).distance(Point(b)) < 1e-3 and math.dist(b, p[:2]) > 1e-3:
+                continue
+        out.append((seq, p))
+    return out
+
+
+def track_clearance_m(track_xy, excl, incl):
+    """Least distance of the flown track (the polyline through its points) to an exclusion zone, or to the
+    inclusion fence's edge from inside (negative: it entered a zone or left the fence)."""
+    line = LineString(track_xy)
+    least = min(line.distance(zone) if not zone.intersects(line) else -1.0 for zone in excl)
+    for zone in incl:
+        least = min(least, zone.exterior.distance(line) if zone.contains(line) else -1.0)
+    return least
 
 
 def circumradius(a, b, c) -> float:
@@ -104,6 +130,9 @@ async def test_planned_mission_keeps_the_margin_and_flies_clear(profile, tmp_pat
     planned_seqs = {it.seq for it in got[1:] if it.is_position and
                     (round(it.lat_deg, 6), round(it.lon_deg, 6), it.command) not in set(originals)}
     assert planned_seqs, "nothing was planned around the zones"
+    if profile == "plane":
+        assert len(without_leads(points)) < len(points), "the plane's corners have no lead points"
+    points = without_leads(points)
     xy = [p[:2] for _, p in points]
     for i, (seq, _) in enumerate(points):
         if seq not in planned_seqs:
@@ -123,3 +152,10 @@ async def test_planned_mission_keeps_the_margin_and_flies_clear(profile, tmp_pat
         entered = [i for i, p in enumerate(xy) if zone.contains(Point(p))]
         assert not entered, f"track enters zone {k} at point {entered[0]}"
     assert all(incl[0].contains(Point(p)) for p in xy)
+
+    # ... and keeps the margin: the plane all along its track (it turns where the planned arcs start), the
+    # copter within its acceptance radius (it turns for the next waypoint that far before each one).
+    allowance = 0.0 if profile == "plane" else sim.limits().accept_radius_m
+    least = track_clearance_m(xy, excl, incl)
+    assert least >= margin - allowance - TOL_M, \
+        f"{profile}: flown track comes within {least:.2f} m of a zone (margin {margin} m, allowance {allowance} m)"
