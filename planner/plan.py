@@ -30,6 +30,7 @@ from .search import subgoal_search
 from .smooth import dedupe, shortcut, shortcut_indices
 from .taut import pull_taut
 from .tighten import tighten_path
+from .walls import wall_bound
 
 Method = Callable[..., PlanResult]
 METHODS: dict[str, Method] = {}
@@ -110,8 +111,15 @@ def _replan_wider(scene: Scene, widen: float) -> np.ndarray | None:
     if not (wide.point_free(scene.start) and wide.point_free(scene.goal)):
         return None
     found = subgoal_search(wide, scene.start_point, scene.goal_point, subgoal_rules.candidates,
-                           margin_for(scene) + widen)
+                           margin_for(scene) + widen, lower_bound=_lower_bound(scene, scene.vehicle.clearance + widen))
     return None if found.path is None else shortcut(wide, found.path)
+
+
+def _lower_bound(scene: Scene, clearance: float):
+    """The search's distance-to-goal bound: round the full-height walls in 3D (`planner.walls`), else None."""
+    if scene.dim != 3:
+        return None
+    return wall_bound(scene.obstacles, clearance, scene.bounds, scene.goal_point)
 
 
 def plan_subgoal(scene: Scene, max_expansions: int = 20000, time_limit_s: float = 5.0,
@@ -123,7 +131,8 @@ def plan_subgoal(scene: Scene, max_expansions: int = 20000, time_limit_s: float 
     if failed:
         return failed
     found = subgoal_search(world, scene.start_point, scene.goal_point, subgoal_rules.candidates,
-                           margin_for(scene), max_expansions=max_expansions, time_limit_s=time_limit_s)
+                           margin_for(scene), max_expansions=max_expansions, time_limit_s=time_limit_s,
+                           lower_bound=_lower_bound(scene, scene.vehicle.clearance))
     if found.path is None:
         return PlanResult.failure(Status.UNREACHABLE, found.reason, "subgoal", time.perf_counter() - t0,
                                   stats=PlanStats(world.checks, found.expansions))

@@ -71,13 +71,19 @@ def _dist(a: Array, b: Array) -> float:
 
 
 def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
-                   max_expansions: int = 20000, time_limit_s: float = 5.0) -> SearchResult:
+                   max_expansions: int = 20000, time_limit_s: float = 5.0,
+                   lower_bound: Callable[[Array], float] | None = None) -> SearchResult:
     """Shortest sequence of sub-goals from start to goal found best-first.
 
     `world` is a `CollisionWorld` (first_hit, in_bounds, obstacles);
     `candidates(obstacle, s, f, margin)` returns alternatives as points (d,)
     or chains (k, d) visited in order. `max_expansions` and `time_limit_s`
     bound the work for rules whose sub-goals are not from a finite set.
+    `lower_bound(p)`, when given, is a consistent lower bound on the path
+    length from p to the goal better informed than the straight line (e.g.
+    `planner.walls`); it is costly, so an entry is ranked by the straight
+    line when pushed and re-ranked by the bound at its first point when it
+    comes to the top (lazy evaluation keeps the best-first order).
     """
     deadline = time.perf_counter() + time_limit_s
     start = np.asarray(start, float)
@@ -101,12 +107,19 @@ def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
             cost += _dist(prev, q)
             prev = q
         counter += 1
-        heapq.heappush(heap, (cost + _dist(prev, goal), counter, node, chain))
+        heapq.heappush(heap, (cost + _dist(prev, goal), counter, node, chain, lower_bound is None))
 
     to_goal = [(goal, goal_key)]
     push(0, to_goal)
     while heap:
-        _, _, node, chain = heapq.heappop(heap)
+        rank, _, node, chain, ranked = heapq.heappop(heap)
+        if not ranked:
+            first = chain[0][0]
+            better = g[node] + _dist(points[node], first) + lower_bound(first)
+            if better > rank + 1e-9:
+                counter += 1
+                heapq.heappush(heap, (better, counter, node, chain, True))
+                continue
         cur = node
         for pos, (q, k) in enumerate(chain):
             if k in closed:

@@ -78,22 +78,32 @@ class _AxisWrap:
     side: int  # +1 counter-clockwise in (e1, e2)
     points: list[Point] = field(default_factory=list)
 
+    def __post_init__(self) -> None:
+        self.vertical = bool(self.u[2] > 1.0 - 1e-12)  # plain float arithmetic for the common case
+
     def local(self, p: Point) -> tuple[float, float, float]:
+        if self.vertical:
+            return p[0] - float(self.origin[0]), p[1] - float(self.origin[1]), p[2] - float(self.origin[2])
         d = np.asarray(p) - self.origin
         return float(d @ self.e1), float(d @ self.e2), float(d @ self.u)
 
     def update(self, a: Point, c: Point) -> None:
         ax, ay, aw = self.local(a)
         cx, cy, cw = self.local(c)
-        r = self.radius_at(min(aw, cw))
+        r = self.radius_at(min(aw, cw) + (float(self.origin[2]) if self.vertical else 0.0))
         xy = _wrap_2d((ax, ay), (cx, cy), r, self.side)
         if xy is None:
             return  # a or c inside the circle: keep the run as it is
         dist = _cumulative([(ax, ay), *xy, (cx, cy)])
         total = max(dist[-1], 1e-12)
-        o, e1, e2, u = self.origin, self.e1, self.e2, self.u
-        self.points = [tuple((o + x * e1 + y * e2 + (aw + (cw - aw) * dist[j + 1] / total) * u).tolist())
-                       for j, (x, y) in enumerate(xy)]
+        ws = [aw + (cw - aw) * d / total for d in dist[1:-1]]
+        if self.vertical:
+            ox, oy, oz = (float(v) for v in self.origin)
+            self.points = [(ox + x, oy + y, oz + w) for (x, y), w in zip(xy, ws)]
+            return
+        local = np.column_stack([np.asarray(xy, float).reshape(-1, 2), ws])
+        world = self.origin + local @ np.stack([self.e1, self.e2, self.u])
+        self.points = [tuple(p) for p in world.tolist()]
 
 
 @dataclass

@@ -1,0 +1,196 @@
+"""A distance-to-goal lower bound that knows the walls: the 2D shortest path round full-height obstacles.
+
+An obstacle whose heights cover the bounds from floor to ceiling cannot be
+passed over or under: in the ground track it is a 2D obstacle. Every 3D path
+avoids those footprints, so a path from p to the goal G is at least
+
+    h(p) = sqrt(D(p)^2 + (p_z - G_z)^2)
+
+long, D being the 2D shortest distance from p to G round the footprints
+(Minkowski's inequality on the path's horizontal and vertical parts). h is a
+shortest-path distance, hence consistent, and at least the straight line.
+The 3D search (`planner.search`) ranks its open list with it where walls
+make the straight line a poor guess, as round the paper's Fig. 11 walls.
+
+D comes from a visibility graph: the footprints' vertices (convex, shrunk a
+hair so that paths along their edges stay visible), Dijkstra from G once,
+then per query the vertex v minimising |p v| + D(v) among those p sees.
+Footprints are taken inside the true grown footprint, so h stays a lower
+bound: polygons grown by the clearance with chamfered corners (the chord of
+each rounded corner), cylinders as inscribed polygons.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .obstacles import Box, Cylinder, Prism
+
+Array = np.ndarray
+CIRCLE_SIDES = 8  # inscribed: a bound that is 8 % of the radius weaker, at half the visibility work
+MAX_VERTICES = 400  # beyond this the O(V^2) visibility graph costs more than it saves
+_SHRINK = 1e-7
+
+
+@dataclass(frozen=True)
+class WallBound:
+    """h(p) for one goal; see the module docstring."""
+
+    goal: Array  # (3,)
+    polygons: tuple  # per footprint: (xmin, ymin, xmax, ymax, ((nx, ny, h), ...)), plain floats
+    vertices: Array  # (V, 2)
+    to_goal: Array  # (V,) D(v), inf where the goal cannot be reached
+
+    def __call__(self, p) -> float:
+        dz = float(p[2]) - float(self.goal[2])
+        return math.sqrt(self.distance_2d(p) ** 2 + dz * dz)
+
+    def distance_2d(self, p) -> float:
+        px, py = float(p[0]), float(p[1])
+        gx, gy = float(self.goal[0]), float(self.goal[1])
+        if self.sees(px, py, gx, gy):
+            return math.hypot(gx - px, gy - py)
+        via = np.hypot(self.vertices[:, 0] - px, self.vertices[:, 1] - py) + self.to_goal
+        for v in np.argsort(via).tolist():
+            if not via[v] < math.inf:
+                break
+            if self.sees(px, py, float(self.vertices[v, 0]), float(self.vertices[v, 1])):
+                return float(via[v])
+        return math.hypot(gx - px, gy - py)  # p inside a footprint (or walled in): the straight line still bounds
+
+    def sees(self, ax: float, ay: float, bx: float, by: float) -> bool:
+        """The segment a-b crosses no footprint's interior (one segment, in plain floats)."""
+        dx, dy = bx - ax, by - ay
+        sx0, sx1 = (ax, bx) if ax < bx else (bx, ax)
+        sy0, sy1 = (ay, by) if ay < by else (by, ay)
+        for x0, y0, x1, y1, planes in self.polygons:
+            if sx1 < x0 or sx0 > x1 or sy1 < y0 or sy0 > y1:
+                continue
+            lo, hi = 0.0, 1.0
+            for nx, ny, h in planes:
+                num = h - (nx * ax + ny * ay)
+                den = nx * dx + ny * dy
+                if den == 0.0:
+                    if num < 0:
+                        break
+                    continue
+                t = num / den
+                if den < 0:
+                    if t > lo:
+                        lo = t
+                elif t < hi:
+                    hi = t
+                if hi - lo <= 1e-9:
+                    break
+            else:
+                return False
+        return True
+
+
+def _visible(normals: Array, offsets: Array, a: Array, b: Array) -> Array:
+    """Per segment a_i -> b_i: True when it crosses no footprint's interior (Cyrus-Beck, vectorised)."""
+    d = b - a
+    nx, ny = normals[None, :, :, 0], normals[None, :, :, 1]
+    num = offsets[None] - (nx * a[:, 0, None, None] + ny * a[:, 1, None, None])  # (S, P, k)
+    den = nx * d[:, 0, None, None] + ny * d[:, 1, None, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = num / den
+    entering = den < 0
+    t_lo = np.where(entering, t, -np.inf).max(axis=2)
+    t_hi = np.where(den > 0, t, np.inf).min(axis=2)
+    outside = ((den == 0) & (num < 0)).any(axis=2)
+    lo = np.maximum(t_lo, 0.0)
+    hi = np.minimum(t_hi, 1.0)
+    blocked = (hi - lo > 1e-9) & ~outside
+    return ~blocked.any(axis=1)
+
+
+def _chamfered(poly: Array, c: float) -> Array:
+    """The convex CCW polygon grown by c with each corner cut by the chord of its rounding."""
+    if c <= 0:
+        return poly
+    e = np.roll(poly, -1, axis=0) - poly
+    n = np.stack([e[:, 1], -e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]
+    n_prev = np.roll(n, 1, axis=0)
+    out = np.empty((2 * len(poly), 2))
+    out[0::2] = poly + c * n_prev
+    out[1::2] = poly + c * n
+    return out
+
+
+def _footprints(obstacles, clearance: float, zmin: float, zmax: float) -> list[Array]:
+    out = []
+    for o in obstacles:
+        if isinstance(o, (Box, Prism)):
+            zlo, zhi = o.z_range
+            if zlo - clearance <= zmin and zhi + clearance >= zmax:
+                out.append(_chamfered(np.asarray(o.footprint, float), clearance))
+        elif isinstance(o, Cylinder):
+            zlo, zhi = o.z_range
+            if zlo - clearance <= zmin and zhi + clearance >= zmax:
+                ang = 2 * math.pi * np.arange(CIRCLE_SIDES) / CIRCLE_SIDES
+                r = o.radius + clearance
+                out.append(np.column_stack([o.base[0] + r * np.cos(ang), o.base[1] + r * np.sin(ang)]))
+    return out
+
+
+def _half_planes(polys: list[Array]) -> tuple[Array, Array]:
+    k = max(len(p) for p in polys)
+    normals = np.empty((len(polys), k, 2))
+    offsets = np.empty((len(polys), k))
+    for i, poly in enumerate(polys):
+        e = np.roll(poly, -1, axis=0) - poly
+        n = np.stack([e[:, 1], -e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]
+        h = np.einsum("ij,ij->i", n, poly) - _SHRINK * (1.0 + np.abs(poly).max())
+        pad = k - len(poly)
+        normals[i] = np.vstack([n, np.repeat(n[:1], pad, axis=0)])
+        offsets[i] = np.concatenate([h, np.repeat(h[:1], pad)])
+    return normals, offsets
+
+
+def wall_bound(obstacles, clearance: float, bounds, goal) -> WallBound | None:
+    """The bound for `goal`, or None when no obstacle spans floor to ceiling (the straight line is as good)."""
+    if bounds is None or len(bounds.min) != 3:
+        return None
+    zmin, zmax = float(bounds.min[2]), float(bounds.max[2])
+    polys = _footprints(obstacles, clearance, zmin, zmax)
+    if not polys:
+        return None
+    normals, offsets = _half_planes(polys)
+    verts = np.vstack(polys)
+    # A vertex inside (or on) another footprint is never where a shortest path bends.
+    inside = np.einsum("pkj,vj->vpk", normals, verts) - offsets[None] < 2 * _SHRINK * (1.0 + np.abs(verts).max())
+    owner = np.repeat(np.arange(len(polys)), [len(p) for p in polys])
+    covered = inside.all(axis=2)
+    covered[np.arange(len(verts)), owner] = False
+    # Outside the bounds no path bends either (segments between points inside stay inside).
+    lo, hi = np.asarray(bounds.min[:2], float), np.asarray(bounds.max[:2], float)
+    keep = ~covered.any(axis=1) & np.all((verts >= lo) & (verts <= hi), axis=1)
+    verts = verts[keep]
+    if len(verts) > MAX_VERTICES:
+        return None
+    goal = np.asarray(goal, float)
+    n = len(verts)
+    polygons = tuple((float(p[:, 0].min()), float(p[:, 1].min()), float(p[:, 0].max()), float(p[:, 1].max()),
+                      tuple((float(a), float(b), float(c)) for (a, b), c in zip(normals[i], offsets[i])))
+                     for i, p in enumerate(polys))
+    ii, jj = np.triu_indices(n, 1)
+    vis = _visible(normals, offsets, verts[ii], verts[jj])
+    w = np.full((n, n), np.inf)
+    lengths = np.hypot(*(verts[ii] - verts[jj]).T)
+    w[ii[vis], jj[vis]] = lengths[vis]
+    w[jj[vis], ii[vis]] = lengths[vis]
+    g_vis = _visible(normals, offsets, verts, np.repeat(goal[None, :2], n, axis=0))
+    dist = np.where(g_vis, np.hypot(*(verts - goal[:2]).T), np.inf)
+    done = np.zeros(n, bool)
+    for _ in range(n):  # dense Dijkstra
+        cand = np.where(done, np.inf, dist)
+        u = int(np.argmin(cand))
+        if not math.isfinite(cand[u]):
+            break
+        done[u] = True
+        np.minimum(dist, dist[u] + w[u], out=dist)
+    return WallBound(goal, polygons, verts, dist)
