@@ -143,7 +143,7 @@ def plan_subgoal(scene: Scene, max_expansions: int = 20000, time_limit_s: float 
 
 def _shorten(world: CollisionWorld, raw: np.ndarray, keys: list, margin: float) -> np.ndarray:
     """Shortcut, then (3D) pull taut along the sub-goals' features, or tighten by checked slides when that fails."""
-    kept = shortcut_indices(world, raw)
+    kept = shortcut_indices(world, raw, keys=keys if world.dim == 3 else None)
     path = raw[kept]
     if world.dim != 3:
         return path

@@ -30,15 +30,29 @@ def shortcut(world, path: Array, max_passes: int = 8) -> Array:
     return path[shortcut_indices(world, path, max_passes)]
 
 
-def shortcut_indices(world, path: Array, max_passes: int = 8) -> list[int]:
-    """The indices of `path` that `shortcut` keeps (so per-vertex data can follow the path)."""
+def _same_wrap(keys, i: int, j: int, k: int) -> bool:
+    """Three points of one run round a curved solid: the chord skipping the middle one cuts the solid."""
+    run = [keys[n] for n in (i, j, k)]
+    return all(isinstance(key, tuple) and len(key) > 2 and key[1] in ("side", "cell") and key[:2] == run[0][:2]
+               for key in run)
+
+
+def shortcut_indices(world, path: Array, max_passes: int = 8, keys=None) -> list[int]:
+    """The indices of `path` that `shortcut` keeps (so per-vertex data can follow the path).
+
+    With the search's `keys`, chords between points of one wrap round a
+    curved solid (consecutive vertices of a circumscribed polygon) are not
+    tried: they always cut it.
+    """
     pts = [np.asarray(p, float) for p in path]
     kept = list(range(len(pts)))
     for _ in range(max_passes):
         changed = False
         i = 0
         while i + 2 < len(kept):
-            if _sees(world, pts[kept[i]], pts[kept[i + 2]]):
+            if keys is not None and _same_wrap(keys, kept[i], kept[i + 1], kept[i + 2]):
+                i += 1
+            elif _sees(world, pts[kept[i]], pts[kept[i + 2]]):
                 del kept[i + 1]
                 changed = True
             else:

@@ -341,7 +341,7 @@ def _sweep(elements: list, sweeps: int, rel_tol: float) -> int:
 
 
 def pull_taut(world, path: Array, keys: list, margin: float, sweeps: int = 40,
-              rel_tol: float = 1e-10) -> Array | None:
+              rel_tol: float = 1e-9) -> Array | None:
     """The shortest path through the sequence of features, certified by `world`; None when it is not free.
 
     A single vertex (an edge point, or one that is no feature: a cone's
