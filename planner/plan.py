@@ -68,7 +68,7 @@ def plan(scene: Scene, method: str = "subgoal", **options) -> PlanResult:
 def margin_for(scene: Scene) -> float:
     """Clearance plus a small epsilon, where sub-goals sit (keeps fcl's tolerance out of the way)."""
     span = float(np.linalg.norm(scene.bounds.hi - scene.bounds.lo))
-    return scene.vehicle.clearance + max(1e-6, 1e-5 * span)
+    return scene.vehicle.clearance + max(1e-7, 2e-6 * span)
 
 
 def _start_goal_failure(scene: Scene, world: CollisionWorld, name: str, t0: float) -> PlanResult | None:

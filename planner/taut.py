@@ -140,6 +140,58 @@ class _BallWrap:
         self.points = [tuple((o + x * e1 + y * e2).tolist()) for x, y in xy]
 
 
+@dataclass
+class _Rim:
+    """A vertex on a horizontal circle: the grown rim of a cylinder's top (`up` +1) or bottom (-1) disc.
+
+    The pass goes over (under) the disc, so a neighbour on the disc's own
+    side of its plane (below the bottom, say) would cut through the
+    cylinder unless the segment to it leaves the circle at once: the vertex
+    may only slide over the angles from which that neighbour is seen
+    outwards, within acos(r / distance) of its bearing.
+    """
+
+    cx: float
+    cy: float
+    r: float
+    z: float
+    up: int
+    points: list[Point]
+
+    def update(self, a: Point, c: Point) -> None:
+        def at(t: float) -> Point:
+            return self.cx + self.r * math.cos(t), self.cy + self.r * math.sin(t), self.z
+
+        def cost(t: float) -> float:
+            p = at(t)
+            return math.dist(a, p) + math.dist(p, c)
+
+        p0 = self.points[0]
+        t0 = math.atan2(p0[1] - self.cy, p0[0] - self.cx)
+        lo, hi = t0 - math.pi / 3, t0 + math.pi / 3
+        for q in (a, c):
+            if (q[2] - self.z) * self.up >= 0:
+                continue  # on the far side of the disc's plane: the segment never meets the solid
+            dx, dy = q[0] - self.cx, q[1] - self.cy
+            d = math.hypot(dx, dy)
+            if d <= self.r:
+                return
+            half = math.acos(self.r / d)
+            mid = t0 + (math.atan2(dy, dx) - t0 + math.pi) % (2 * math.pi) - math.pi  # q's bearing next to t0
+            lo, hi = max(lo, mid - half), min(hi, mid + half)
+        if hi <= lo:
+            return
+        for _ in range(40):  # golden section: |a p| + |p c| is unimodal on this arc
+            m1, m2 = hi - 0.618034 * (hi - lo), lo + 0.618034 * (hi - lo)
+            if cost(m1) < cost(m2):
+                hi = m2
+            else:
+                lo = m1
+        t = 0.5 * (lo + hi)
+        if cost(t) < cost(t0):
+            self.points = [at(t)]
+
+
 def _best_on(a0: Point, a1: Point, s: Point, f: Point) -> Point:
     """The point of segment a0-a1 minimising |s p| + |p f| (unfold about the line, clamp)."""
     dx, dy, dz = a1[0] - a0[0], a1[1] - a0[1], a1[2] - a0[2]
@@ -254,8 +306,11 @@ def _elements(world, path: Array, keys: list, margin: float) -> list:
         while j + 1 < len(pts) - 1 and _same_run(keys[j + 1], key):
             j += 1
         run = pts[i:j + 1]
-        element = _wrap_element(obstacle, kind, margin, run, pts[i - 1], pts[j + 1])
-        out.append(element if element is not None else _Fixed(run))
+        if isinstance(obstacle, Cylinder) and kind in ("top", "bottom"):
+            out += _rim_elements(obstacle, margin, kind, run)
+        else:
+            element = _wrap_element(obstacle, kind, margin, run, pts[i - 1], pts[j + 1])
+            out.append(element if element is not None else _Fixed(run))
         i = j + 1
     return out
 
@@ -315,6 +370,13 @@ def _wrap_element(obstacle, kind: str, margin: float, run: list[Point], prev: Po
     return None
 
 
+def _rim_elements(obstacle: Cylinder, margin: float, kind: str, run: list[Point]) -> list[_Rim]:
+    """One `_Rim` per point of a pass over (or under) a cylinder's disc: each slides round the rim."""
+    r = (obstacle.radius + margin) * _PAD
+    up = 1 if kind == "top" else -1
+    return [_Rim(float(obstacle.base[0]), float(obstacle.base[1]), r, p[2], up, [p]) for p in run]
+
+
 # ---------------------------------------------------------------- the sweeps
 
 
@@ -340,27 +402,79 @@ def _sweep(elements: list, sweeps: int, rel_tol: float) -> int:
     return sweeps
 
 
+def _first_blocked(world, elements: list, clearance: float):
+    """(element index the blocked segment leaves from, its ends, the Hit) of the first blocked segment, or None."""
+    owner = [k for k, e in enumerate(elements) for _ in e.points]
+    pts = _flatten(elements)
+    for i in range(len(pts) - 1):
+        if not world.segment_free(pts[i], pts[i + 1], clearance):
+            hit = world.first_hit(np.asarray(pts[i]), np.asarray(pts[i + 1]), clearance)
+            return owner[i], owner[i + 1], pts[i], pts[i + 1], hit
+    return None
+
+
+def _repair(world, elements: list, margin: float, clearance: float, sweeps: int, rel_tol: float,
+            rounds: int = 4) -> list | None:
+    """Elements whose taut path is free: where a segment runs into another obstacle, its way round is inserted.
+
+    The sequence of features the search found can miss an obstacle that the
+    pulled string now touches (it moved off the search's points). The rule of
+    that obstacle gives its alternatives for the blocked segment, as in the
+    search; each is inserted between the two elements, pulled taut, and the
+    shortest free result is kept.
+    """
+    from . import subgoal_rules
+
+    for _ in range(rounds):
+        blocked = _first_blocked(world, elements, clearance)
+        if blocked is None:
+            return elements
+        k_from, k_to, a, b, hit = blocked
+        if k_from == k_to or hit is None:
+            return None  # inside one wrap, or fcl and the exact test disagree at the clearance: give up
+        obstacle = world.obstacles[hit.index]
+        best, best_len = None, math.inf
+        for detour in subgoal_rules.candidates(obstacle, np.asarray(a), np.asarray(b), margin):
+            chain = getattr(detour, "points", None)
+            if chain is None or not all(world.in_bounds(q) for q in chain):
+                continue
+            inserted = _elements(world, [a, *chain, b], [None, *detour.keys, None], margin)[1:-1]
+            trial = [copy.copy(e) for e in elements[:k_from + 1]] + inserted + [copy.copy(e) for e in elements[k_to:]]
+            _sweep(trial, sweeps, rel_tol)
+            length = _length(_flatten(trial))
+            if length < best_len and _first_blocked(world, trial, clearance) is None:
+                best, best_len = trial, length
+        if best is None:
+            # Nothing free in one step: take the first alternative and let the next round go on.
+            return None
+        elements = best
+    return elements if _first_blocked(world, elements, clearance) is None else None
+
+
 def pull_taut(world, path: Array, keys: list, margin: float, sweeps: int = 40,
               rel_tol: float = 1e-9) -> Array | None:
     """The shortest path through the sequence of features, certified by `world`; None when it is not free.
 
-    A single vertex (an edge point, or one that is no feature: a cone's
-    apex, a rim point, a plain point) may pin the string where it is not
-    needed; each is dropped in turn when its neighbours see each other and
-    the path pulled taut without it is free and shorter (the shortcut, at the
-    level of features). Segments are checked with the clearance raised by
-    half the sub-goal margin's epsilon, as `planner.tighten` does.
+    Where the taut path runs into an obstacle the search's sequence did not
+    name, that obstacle's way round is inserted (`_repair`). A single vertex
+    (an edge point, or one that is no feature: a cone's apex, a plain point)
+    may pin the string where it is not needed; each is dropped in turn when
+    its neighbours see each other and the path pulled taut without it is free
+    and shorter (the shortcut, at the level of features). Segments are
+    checked with the clearance raised by half the sub-goal margin's epsilon,
+    as `planner.tighten` does.
     """
     clearance = world.clearance + 0.5 * max(margin - world.clearance, 0.0)
     elements = _elements(world, path, keys, margin)
     _sweep(elements, sweeps, rel_tol)
-    best = np.array(_flatten(elements))
-    if not world.path_free(best, clearance):
+    elements = _repair(world, elements, margin, clearance, sweeps, rel_tol)
+    if elements is None:
         return None
+    best = np.array(_flatten(elements))
     length = _length(_flatten(elements))
     k = 1
     while k < len(elements) - 1:
-        if isinstance(elements[k], (_Edge, _Fixed)) and len(elements[k].points) == 1:
+        if isinstance(elements[k], (_Edge, _Fixed, _Rim)) and len(elements[k].points) == 1:
             a = next(e.points[-1] for e in reversed(elements[:k]) if e.points)
             c = next(e.points[0] for e in elements[k + 1:] if e.points)
             # An edge point is only worth a trial when its neighbours see each other; a lone point
