@@ -468,8 +468,8 @@ def pull_taut(world, path: Array, keys: list, margin: float, sweeps: int = 40,
     elements = _elements(world, path, keys, margin)
     _sweep(elements, sweeps, rel_tol)
     elements = _repair(world, elements, margin, clearance, sweeps, rel_tol)
-    if elements is None:
-        return None
+    if elements is None or _length(_flatten(elements)) > _length([tuple(p) for p in path]):
+        return None  # no better than the path given: the caller's checked tightening works from that
     best = np.array(_flatten(elements))
     length = _length(_flatten(elements))
     k = 1

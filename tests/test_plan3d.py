@@ -37,8 +37,11 @@ def test_3d_scene_plans_ok_within_reference(path):
     assert _in_bounds(scene, pts)
     assert analytic_clearance(scene.obstacles, pts) >= scene.vehicle.clearance - 1e-6
     ref = shared_optimal_lengths().get(path.stem)
-    if ref and not (scene.vehicle.r1 or scene.vehicle.r2):
-        assert r.length <= ref["length"] * 1.01  # grid upper bound; the 1.0 target is tracked in the benchmark
+    if ref:
+        # The reference is a grid upper bound given to 4 decimals, without corner fixes: the polyline
+        # the corners round must be no longer (up to the reference's rounding).
+        poly = np.asarray(r.corners if r.corners else r.path)
+        assert np.linalg.norm(np.diff(poly, axis=0), axis=1).sum() <= ref["length"] + 5e-5
 
 
 @pytest.mark.parametrize("path", FLYABLE, ids=_ids(FLYABLE))
