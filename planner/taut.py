@@ -116,28 +116,37 @@ class _BallWrap:
     points: list[Point] = field(default_factory=list)
 
     def update(self, a: Point, c: Point) -> None:
-        o = self.center
-        va, vc = np.asarray(a) - o, np.asarray(c) - o
-        n = np.cross(va, vc)
-        if float(np.linalg.norm(n)) < 1e-9 * (1.0 + float(va @ va)):
-            n = np.cross(va, self.hint)  # a, c and the centre in line: the plane of the search's run
-            if float(np.linalg.norm(n)) < 1e-12:
-                return
-        n /= np.linalg.norm(n)
-        da = float(np.linalg.norm(va))
-        if da <= self.rho:
+        ox, oy, oz = (float(v) for v in self.center)
+        va = (a[0] - ox, a[1] - oy, a[2] - oz)
+        vc = (c[0] - ox, c[1] - oy, c[2] - oz)
+        n = _cross(va, vc)
+        if _dot(n, n) < 1e-18 * (1.0 + _dot(va, va)) ** 2:
+            n = _cross(va, tuple(self.hint))  # a, c and the centre in line: the plane of the search's run
+        nn = math.sqrt(_dot(n, n))
+        da = math.sqrt(_dot(va, va))
+        if nn < 1e-12 or da <= self.rho:
             return
-        e1 = va / da
-        e2 = np.cross(n, e1)
-        a2 = (da, 0.0)
-        c2 = (float(vc @ e1), float(vc @ e2))
-        h2 = math.atan2(float(self.hint @ e2), float(self.hint @ e1)) % (2 * math.pi)
+        n = (n[0] / nn, n[1] / nn, n[2] / nn)
+        e1 = (va[0] / da, va[1] / da, va[2] / da)
+        e2 = _cross(n, e1)
+        c2 = (_dot(vc, e1), _dot(vc, e2))
+        hint = tuple(self.hint)
+        h2 = math.atan2(_dot(hint, e2), _dot(hint, e1)) % (2 * math.pi)
         ang_c = math.atan2(c2[1], c2[0]) % (2 * math.pi)
         side = 1 if h2 < ang_c else -1  # counter-clockwise from a passes the angles below c's
-        xy = _wrap_2d(a2, c2, self.rho, side)
+        xy = _wrap_2d((da, 0.0), c2, self.rho, side)
         if xy is None:
             return
-        self.points = [tuple((o + x * e1 + y * e2).tolist()) for x, y in xy]
+        self.points = [(ox + x * e1[0] + y * e2[0], oy + x * e1[1] + y * e2[1], oz + x * e1[2] + y * e2[2])
+                       for x, y in xy]
+
+
+def _dot(u, v) -> float:
+    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+
+def _cross(u, v) -> tuple[float, float, float]:
+    return u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]
 
 
 @dataclass
@@ -181,7 +190,7 @@ class _Rim:
             lo, hi = max(lo, mid - half), min(hi, mid + half)
         if hi <= lo:
             return
-        for _ in range(40):  # golden section: |a p| + |p c| is unimodal on this arc
+        for _ in range(24):  # golden section to 1e-5 of the arc: |a p| + |p c| is unimodal on it
             m1, m2 = hi - 0.618034 * (hi - lo), lo + 0.618034 * (hi - lo)
             if cost(m1) < cost(m2):
                 hi = m2

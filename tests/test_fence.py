@@ -259,3 +259,24 @@ def test_demo_leg_ends_are_clear_and_straight_legs_cross_zones():
     pts = [(0.0, 0.0)] + [ends[k][:2] for k in sorted(ends)]
     crossing = [k for k in range(len(pts) - 1) if any(LineString(pts[k:k + 2]).intersects(s) for s in shapes)]
     assert len(crossing) >= 4
+
+
+@pytest.mark.parametrize("margin", [5.0, 38.75, 40.0, 42.1875])  # the fence's, the plane's widened one, retries
+def test_every_demo_leg_plans_at_each_clearance_the_service_tries(margin):
+    """The sub-goal search solves every leg of the demo at exactly the clearances leg_planner asks for
+    (it once reported the goal enclosed at 5 + 33.75 m on the two long survey legs)."""
+    from companion.leg_planner import plan_leg
+    from companion.mission import LegFailure
+
+    plan = load_plan(DEMO)
+    world = fence_to_world(plan.fence, plan.home, FenceLimits(alt_max_m=150.0, margin_m=margin))
+    ends = leg_ends(plan.mission, plan.home)
+    pts = [ends[k] for k in sorted(ends)]
+    planned = 0
+    for a, b in zip(pts, pts[1:]):
+        if world.violation(a) is not None or world.violation(b) is not None:
+            continue  # a leg end within this clearance: the service plans that leg with the fence's own
+        got = plan_leg(world, a, b, 0.0, 0.0)
+        assert not isinstance(got, LegFailure), f"{a} -> {b}: {got.reason}"
+        planned += 1
+    assert planned >= 10
