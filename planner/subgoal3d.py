@@ -433,15 +433,31 @@ def candidates_sphere(obstacle: Sphere, s: Array, f: Array, margin: float) -> li
     return _distinct([Detour(chain, _cell_keys(key, chain - c)) for _, chain in _ball_detours(s, f, c, rho, _directions(f, c))])
 
 
-def candidates_ellipsoid(obstacle: Ellipsoid, s: Array, f: Array, margin: float) -> list[Detour]:
-    """The best few of several cutting planes through S and F.
+def containing_axes(axes, margin: float) -> Array:
+    """Semi-axes of an ellipsoid (same centre and frame) containing the ellipsoid `axes` grown by `margin`.
 
-    Works in the frame that maps the ellipsoid with axes grown by `margin` to
-    the unit ball (a linear map: planes stay planes, polygon vertices outside
-    the ball map to points outside the ellipsoid, which contains the solid
-    grown by `margin`). Planes are ranked by the chain's length in that frame.
+    Adding the margin to each axis is not enough (the grown solid pokes out
+    between the axes of an elongated ellipsoid). Two sufficient choices, by
+    support functions h(u) = |A u|, h + margin <= h' for every direction u:
+    scaling every axis by 1 + margin / a_min (as h >= a_min), or adding t to
+    every axis with 2 t a_min + t^2 = 2 margin a_max + margin^2. The smaller wins.
     """
-    axes = (np.asarray(obstacle.axes, float) + margin) * _PAD
+    a = np.asarray(axes, float)
+    lo, hi = float(a.min()), float(a.max())
+    scaled = a * (1.0 + margin / lo)
+    added = a + (-lo + math.sqrt(lo * lo + 2.0 * margin * hi + margin * margin))
+    return scaled if scaled.sum() <= added.sum() else added
+
+
+def candidates_ellipsoid(obstacle: Ellipsoid, s: Array, f: Array, margin: float) -> list[Detour]:
+    """Both ways round in each of several cutting planes through S and F.
+
+    Works in the frame that maps an ellipsoid containing the solid grown by
+    `margin` (`containing_axes`) to the unit ball (a linear map: planes stay
+    planes, a polygon outside the ball maps to one outside that ellipsoid).
+    Planes are ranked by the chain's length in that frame.
+    """
+    axes = containing_axes(obstacle.axes, margin) * _PAD
     ls = obstacle.to_local(s[None, :])[0] / axes
     lf = obstacle.to_local(f[None, :])[0] / axes
     z = np.array([0.0, 0.0, 1.0])
@@ -452,7 +468,7 @@ def candidates_ellipsoid(obstacle: Ellipsoid, s: Array, f: Array, margin: float)
         ks += [across + z, across - z]
     scored = sorted(_ball_detours(ls, lf, np.zeros(3), 1.0, ks), key=lambda item: item[0])
     key = id(obstacle)
-    return _distinct([Detour(obstacle.to_world(chain * axes), _cell_keys(key, chain)) for _, chain in scored[:4]])
+    return _distinct([Detour(obstacle.to_world(chain * axes), _cell_keys(key, chain)) for _, chain in scored])
 
 
 def candidates_cylinder(obstacle: Cylinder, s: Array, f: Array, margin: float) -> list[Detour]:

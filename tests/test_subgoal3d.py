@@ -90,3 +90,33 @@ def test_ceiling_forbids_fly_over():
     r = plan(_scene([box], [5, 20, 1], [35, 20, 1], top=4.0))
     assert r.ok and max(p[2] for p in r.path) <= 4.0
     assert max(abs(p[1] - 20) for p in r.path) >= 15.0  # round an end of the wall
+
+
+def test_containing_axes_hold_the_grown_ellipsoid():
+    from planner.subgoal3d import containing_axes
+
+    rng = np.random.default_rng(5)
+    u = rng.normal(size=(2000, 3))
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    for _ in range(200):
+        a, m = rng.uniform(0.3, 9.0, 3), float(rng.uniform(0.0, 3.0))
+        grown = np.sqrt(((a * u) ** 2).sum(axis=1)) + m  # support function of the ellipsoid grown by m
+        assert np.all(np.sqrt(((containing_axes(a, m) * u) ** 2).sum(axis=1)) >= grown - 1e-9)
+    # Adding the margin to each axis is not enough for an elongated ellipsoid.
+    a, m = np.array([5.5, 3.3, 3.3]), 0.5
+    assert np.any(np.sqrt((((a + m) * u) ** 2).sum(axis=1)) < np.sqrt(((a * u) ** 2).sum(axis=1)) + m - 1e-3)
+
+
+def test_ellipsoid_detours_keep_the_margin_between_their_points():
+    from planner.obstacles import Ellipsoid
+    from planner.subgoal3d import candidates_ellipsoid
+
+    e = Ellipsoid((28.9, 37.7, 7.3), (5.54, 3.51, 3.30), 72.0)
+    s, f = np.array([3.3, 35.4, 4.2]), np.array([54.6, 32.0, 10.1])
+    margin = 0.5
+    detours = candidates_ellipsoid(e, s, f, margin)
+    assert len(detours) >= 4
+    for d in detours:
+        chain = np.vstack([s, d.points])
+        dense = np.concatenate([a + np.linspace(0, 1, 50)[:, None] * (b - a) for a, b in zip(chain, chain[1:])])
+        assert e.signed_distance(dense).min() >= margin
