@@ -183,7 +183,7 @@ def plan_paper(scene: Scene, max_steps: int = 2000) -> PlanResult:
                 path.append(target)
                 return None
             obstacle = world.obstacles[hit.index]
-            sub = subgoal_rules.paper_subgoal(obstacle, cur, target, hit.point, margin)
+            sub = subgoal_rules.paper_subgoal(obstacle, cur, target, hit.point, margin, in_bounds=world.in_bounds)
             if sub is None:
                 return f"no paper sub-goal for obstacle {hit.index} ({type(obstacle).__name__})"
             for q in np.atleast_2d(sub):

@@ -249,11 +249,14 @@ def _foot_point(p: Array, a: Array, b: Array) -> Array:
     return a + t * d
 
 
-def paper_extruded(obstacle, s: Array, f: Array, hit_point: Array, margin: float) -> Array | None:
+def paper_extruded(obstacle, s: Array, f: Array, hit_point: Array, margin: float,
+                   in_bounds=None) -> Array | None:
     """Algorithm 4.1: first face hit at P, nearest foot point on its edges (bar the bottom), repeat.
 
     Returns the chain of sub-goals (k, 3) after which the segment to F no
-    longer meets this obstacle, or None when S->F does not meet it.
+    longer meets this obstacle, or None when S->F does not meet it. With
+    `in_bounds`, foot points outside the world (a top edge above the
+    ceiling) are not candidates: the nearest one inside is taken.
     """
     poly, zlo, zhi, _ = _extruded_frame(obstacle, margin)
     normals, offsets, edges = _faces(poly, zlo, zhi)
@@ -267,7 +270,8 @@ def paper_extruded(obstacle, s: Array, f: Array, hit_point: Array, margin: float
         p = cur + t * (f - cur)
         feet = [_foot_point(p, a, b) for a, b in edges[face]]
         seen = [cur, *chain]
-        feet = [q for q in feet if all(np.linalg.norm(q - v) > 1e-9 for v in seen)]
+        feet = [q for q in feet if all(np.linalg.norm(q - v) > 1e-9 for v in seen)
+                and (in_bounds is None or in_bounds(q))]
         if not feet:
             break
         a = min(feet, key=lambda q: float(np.linalg.norm(q - p)))
@@ -536,8 +540,9 @@ def _distinct(detours: list[Detour]) -> list[Detour]:
 def _greedy(candidates_fn):
     """The paper leaves smooth solids to IFDS (Sec. 4.2); its greedy walk takes the shortest S-p-F here."""
 
-    def paper(obstacle, s: Array, f: Array, hit_point: Array, margin: float) -> Array | None:
-        options = [d.points for d in candidates_fn(obstacle, s, f, margin)]
+    def paper(obstacle, s: Array, f: Array, hit_point: Array, margin: float, in_bounds=None) -> Array | None:
+        options = [d.points for d in candidates_fn(obstacle, s, f, margin)
+                   if in_bounds is None or all(in_bounds(q) for q in d.points)]
         if not options:
             return None
         return min(options, key=lambda chain: detour_length(s, list(chain), f))
@@ -546,10 +551,10 @@ def _greedy(candidates_fn):
 
 
 for _cls in (Box, Prism):
-    subgoal_rules.register(_cls, candidates=candidates_extruded, paper=paper_extruded)
+    subgoal_rules.register(_cls, candidates=candidates_extruded, paper=paper_extruded, paper_in_bounds=True)
 for _cls, _fn in ((Sphere, candidates_sphere), (Ellipsoid, candidates_ellipsoid),
                   (Cylinder, candidates_cylinder), (Cone, candidates_cone)):
-    subgoal_rules.register(_cls, candidates=_fn, paper=_greedy(_fn))
+    subgoal_rules.register(_cls, candidates=_fn, paper=_greedy(_fn), paper_in_bounds=True)
 
 
 # ---------------------------------------------------------------- edges for tightening

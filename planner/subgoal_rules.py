@@ -21,7 +21,10 @@ A rule answers two questions about one blocking obstacle, in any dimension:
     enters the obstacle grown by the clearance. Returns one point, shape
     (d,), or a short chain of points to visit in order, shape (k, d)
     (Algorithm 3.1's "sub-goals O2 and O3"), or None when the rule has no
-    answer (the greedy walk then reports failure).
+    answer (the greedy walk then reports failure). A rule registered with
+    ``paper_in_bounds=True`` also receives ``in_bounds(point) -> bool``: the
+    3D rules pass over the world's ceiling and floor only where they can
+    (a top edge above the ceiling is no sub-goal).
 
 Rules register with `register(cls, candidates=..., paper=...)`; lookup walks
 the class's MRO, so a rule for a base class serves its subclasses.
@@ -48,6 +51,7 @@ class Rule:
 
     candidates: CandidatesFn
     paper: PaperFn | None = None
+    paper_in_bounds: bool = False  # the paper rule takes in_bounds=
 
 
 _RULES: dict[type, Rule] = {}
@@ -55,9 +59,10 @@ _BUILTIN_MODULES = ("planner.subgoal2d", "planner.subgoal3d")
 _loaded = False
 
 
-def register(cls: type, *, candidates: CandidatesFn, paper: PaperFn | None = None) -> None:
+def register(cls: type, *, candidates: CandidatesFn, paper: PaperFn | None = None,
+             paper_in_bounds: bool = False) -> None:
     """Register (or replace) the rule for obstacles of class `cls`."""
-    _RULES[cls] = Rule(candidates=candidates, paper=paper)
+    _RULES[cls] = Rule(candidates=candidates, paper=paper, paper_in_bounds=paper_in_bounds)
 
 
 def load_builtin_rules() -> None:
@@ -92,13 +97,15 @@ def candidates(obstacle, s, f, margin: float) -> list[Array]:
     return rule.candidates(obstacle, np.asarray(s, float), np.asarray(f, float), float(margin))
 
 
-def paper_subgoal(obstacle, s, f, hit_point, margin: float) -> Array | None:
+def paper_subgoal(obstacle, s, f, hit_point, margin: float, in_bounds=None) -> Array | None:
     """The paper's greedy sub-goal(s) for `obstacle` on s -> f, or None."""
     rule = rule_for(obstacle)
     if rule is None or rule.paper is None:
         return None
-    return rule.paper(obstacle, np.asarray(s, float), np.asarray(f, float),
-                      np.asarray(hit_point, float), float(margin))
+    args = (obstacle, np.asarray(s, float), np.asarray(f, float), np.asarray(hit_point, float), float(margin))
+    if rule.paper_in_bounds and in_bounds is not None:
+        return rule.paper(*args, in_bounds=in_bounds)
+    return rule.paper(*args)
 
 
 def registered() -> dict[type, Rule]:

@@ -120,3 +120,15 @@ def test_ellipsoid_detours_keep_the_margin_between_their_points():
         chain = np.vstack([s, d.points])
         dense = np.concatenate([a + np.linspace(0, 1, 50)[:, None] * (b - a) for a, b in zip(chain, chain[1:])])
         assert e.signed_distance(dense).min() >= margin
+
+
+def test_paper_rule_skips_foot_points_outside_the_world():
+    # A box taller than the world: the nearest foot point from P is on the top edge, above the ceiling.
+    box = Box((10.0, 0.0, 5.0), (2.0, 30.0, 12.0))
+    s, f = np.array([0.0, 0.0, 9.0]), np.array([20.0, 0.0, 9.0])
+    hit = np.array([9.0, 0.0, 9.0])
+    free = paper_extruded(box, s, f, hit, 1e-6)
+    assert free[0][2] > 10.0  # Algorithm 4.1 as written: over the top
+    inside = paper_extruded(box, s, f, hit, 1e-6, in_bounds=lambda q: 0.0 <= q[2] <= 10.0)
+    assert inside is not None and all(0.0 <= q[2] <= 10.0 for q in inside)
+    assert abs(inside[0][1]) > 14.9  # round a vertical edge instead
