@@ -1,7 +1,8 @@
 """Benchmark: methods x scenes -> rows (dataclasses) -> a Markdown table.
 
 `run(scenes, methods, repeat)` plans every scene with every method and
-returns one `BenchRow` per pair; `format_table(rows)` prints them. Scene
+returns one `BenchRow` per pair (each timed run cold: the scene loaded
+afresh, `planner.memo` cleared); `format_table(rows)` prints them. Scene
 discovery (`default_scene_paths`, `expand_paths`) and reference lengths
 (`load_optimal_lengths`) are separate so other reports can reuse them.
 """
@@ -14,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Sequence
 
+from . import memo
 from .collision import CollisionWorld
 from .plan import plan
 from .scene import Scene
@@ -67,6 +69,13 @@ def load_optimal_lengths(scene_path: Path) -> dict:
     return {}
 
 
+def cold_plan(path: Path, method: str):
+    """One timed plan from cold: a fresh scene (no cached per-obstacle properties) and no memoised
+    geometry (`planner.memo`), so every method pays for all its preparation, as a grid method does."""
+    memo.clear()
+    return plan(Scene.load(path), method=method)
+
+
 def run(scene_paths: Sequence[Path], methods: Sequence[str] = DEFAULT_METHODS, repeat: int = 3,
         dims: Sequence[int] | None = None) -> list[BenchRow]:
     """Plan every scene with every method `repeat` times; one row per (scene, method)."""
@@ -85,7 +94,7 @@ def run(scene_paths: Sequence[Path], methods: Sequence[str] = DEFAULT_METHODS, r
             times = []
             result = None
             for _ in range(max(1, repeat)):
-                result = plan(scene, method=method)
+                result = cold_plan(path, method)
                 times.append(result.time_s * 1e3)
             ok = result.status.value == "ok"
             valid = bool(result.path) and world.path_free(result.path) \

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Sequence
 
-from .plan import plan
+from .bench import cold_plan
 from .scene import Scene
 
 _FAMILY = re.compile(r"^(scale[23]d-[a-z]+)-(\d+)$")
@@ -75,13 +75,13 @@ def measure(families: dict[str, list[tuple[int, Path]]], methods: Iterable[str] 
     fits: list[ScalingFit] = []
     methods = list(methods)
     for family, members in families.items():
-        scenes = [(n, Scene.load(p)) for n, p in members]
+        scenes = [(n, p, Scene.load(p)) for n, p in members]
         for method in methods:
             points = []
-            for n, scene in scenes:
+            for n, path, scene in scenes:
                 times, result = [], None
                 for _ in range(max(1, repeat)):
-                    result = plan(scene, method=method)
+                    result = cold_plan(path, method)
                     times.append(result.time_s * 1e3)
                 points.append(ScalingPoint(family, method, len(scene.obstacles), result.status.value,
                                            statistics.median(times), result.length if result.ok else None))

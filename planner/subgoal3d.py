@@ -25,11 +25,11 @@ contains the rounded grown solid.
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
 import numpy as np
 
 from . import subgoal_rules
+from .memo import memo
 from .obstacles import Box, Cone, Cylinder, Ellipsoid, Prism, Sphere
 from .search import Detour
 
@@ -84,7 +84,7 @@ def detour_length(s: Array, points: list[Array], f: Array) -> float:
 # ---------------------------------------------------------------- boxes and prisms
 
 
-@lru_cache(maxsize=4096)
+@memo(4096)
 def _extruded_frame(obstacle, margin: float) -> tuple[Array, float, float, Array]:
     """The grown footprint, heights, and the half-grown footprint silhouettes are taken from (cached)."""
     poly = grow_polygon(obstacle.footprint, margin * _PAD)
@@ -93,7 +93,7 @@ def _extruded_frame(obstacle, margin: float) -> tuple[Array, float, float, Array
     return poly, zlo - margin * _PAD, zhi + margin * _PAD, core
 
 
-@lru_cache(maxsize=4096)
+@memo(4096)
 def _float_frame(obstacle, margin: float):
     """`_extruded_frame` as plain float tuples plus edge normals, for the search's hot loop."""
     poly, zlo, zhi, core = _extruded_frame(obstacle, margin)

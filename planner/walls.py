@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .memo import memo
 from .obstacles import Box, Cylinder, Prism
 
 Array = np.ndarray
@@ -151,12 +152,20 @@ def _half_planes(polys: list[Array]) -> tuple[Array, Array]:
     return normals, offsets
 
 
-def wall_bound(obstacles, clearance: float, bounds, goal) -> WallBound | None:
-    """The bound for `goal`, or None when no obstacle spans floor to ceiling (the straight line is as good)."""
-    if bounds is None or len(bounds.min) != 3:
-        return None
-    zmin, zmax = float(bounds.min[2]), float(bounds.max[2])
-    polys = _footprints(obstacles, clearance, zmin, zmax)
+@dataclass(frozen=True)
+class _Graph:
+    """The goal-independent part: footprints as half-planes, the vertices where paths may bend, their visibility."""
+
+    normals: Array
+    offsets: Array
+    polygons: tuple
+    vertices: Array  # (V, 2)
+    weights: Array  # (V, V) lengths of the visible pairs, inf elsewhere
+
+
+@memo(64)
+def _graph(obstacles: tuple, clearance: float, lo: tuple, hi: tuple) -> _Graph | None:
+    polys = _footprints(obstacles, clearance, lo[2], hi[2])
     if not polys:
         return None
     normals, offsets = _half_planes(polys)
@@ -167,12 +176,10 @@ def wall_bound(obstacles, clearance: float, bounds, goal) -> WallBound | None:
     covered = inside.all(axis=2)
     covered[np.arange(len(verts)), owner] = False
     # Outside the bounds no path bends either (segments between points inside stay inside).
-    lo, hi = np.asarray(bounds.min[:2], float), np.asarray(bounds.max[:2], float)
-    keep = ~covered.any(axis=1) & np.all((verts >= lo) & (verts <= hi), axis=1)
+    keep = ~covered.any(axis=1) & np.all((verts >= np.asarray(lo[:2])) & (verts <= np.asarray(hi[:2])), axis=1)
     verts = verts[keep]
     if len(verts) > MAX_VERTICES:
         return None
-    goal = np.asarray(goal, float)
     n = len(verts)
     polygons = tuple((float(p[:, 0].min()), float(p[:, 1].min()), float(p[:, 0].max()), float(p[:, 1].max()),
                       tuple((float(a), float(b), float(c)) for (a, b), c in zip(normals[i], offsets[i])))
@@ -183,14 +190,31 @@ def wall_bound(obstacles, clearance: float, bounds, goal) -> WallBound | None:
     lengths = np.hypot(*(verts[ii] - verts[jj]).T)
     w[ii[vis], jj[vis]] = lengths[vis]
     w[jj[vis], ii[vis]] = lengths[vis]
-    g_vis = _visible(normals, offsets, verts, np.repeat(goal[None, :2], n, axis=0))
+    return _Graph(normals, offsets, polygons, verts, w)
+
+
+def wall_bound(obstacles, clearance: float, bounds, goal) -> WallBound | None:
+    """The bound for `goal`, or None when no obstacle spans floor to ceiling (the straight line is as good).
+
+    The graph of the footprints is memoised by value (`planner.memo`): the
+    legs of a mission in one fence world share it, each adds its goal.
+    """
+    if bounds is None or len(bounds.min) != 3:
+        return None
+    graph = _graph(tuple(obstacles), float(clearance), tuple(map(float, bounds.min)), tuple(map(float, bounds.max)))
+    if graph is None:
+        return None
+    goal = np.asarray(goal, float)
+    verts = graph.vertices
+    n = len(verts)
+    g_vis = _visible(graph.normals, graph.offsets, verts, np.repeat(goal[None, :2], n, axis=0))
     dist = np.where(g_vis, np.hypot(*(verts - goal[:2]).T), np.inf)
     done = np.zeros(n, bool)
-    for _ in range(n):  # dense Dijkstra
+    for _ in range(n):  # dense Dijkstra from the goal
         cand = np.where(done, np.inf, dist)
         u = int(np.argmin(cand))
         if not math.isfinite(cand[u]):
             break
         done[u] = True
-        np.minimum(dist, dist[u] + w[u], out=dist)
-    return WallBound(goal, polygons, verts, dist)
+        np.minimum(dist, dist[u] + graph.weights[u], out=dist)
+    return WallBound(goal, graph.polygons, verts, dist)
