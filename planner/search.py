@@ -52,22 +52,35 @@ class SearchResult:
     keys: tuple = ()  # per path point, the key the closed set knew it by (a rule's feature, or the point)
 
 
+_DIGITS = (7, 7, 7)
+
+
+def point_key(p) -> tuple:
+    """The closed-set key of a point given as floats: its coordinates rounded to 7 decimals."""
+    return tuple(map(round, p, _DIGITS))
+
+
 def _key(p: Array) -> tuple:
-    return tuple(round(x, 7) for x in p.tolist())
+    return point_key(p.tolist())
 
 
-def _steps(alt) -> list[tuple[Array, object]]:
-    """A rule's alternative as (point, closed-set key) pairs: a Detour, a point (d,) or a chain (k, d)."""
+Step = tuple  # (point as a tuple of floats, closed-set key, or None for the point's own `point_key`)
+
+
+def _steps(alt) -> list[Step]:
+    """A rule's alternative as (point, closed-set key) pairs: a Detour, a point (d,) or a chain (k, d).
+
+    Points are carried as tuples of floats: the search's bookkeeping (costs,
+    keys, bounds) is plain-float arithmetic, where numpy's per-call overhead
+    dominated; only collision queries and rules see arrays. A plain point's
+    key is left to be computed when the search first needs it (most points
+    of a pushed chain are never walked).
+    """
     if isinstance(alt, Detour):
-        return list(zip(alt.points, alt.keys))
+        return list(zip(map(tuple, np.asarray(alt.points, float).tolist()), alt.keys))
     alt = np.asarray(alt, float)
-    chain = [alt] if alt.ndim == 1 else list(alt)
-    return [(q, _key(q)) for q in chain]
-
-
-def _dist(a: Array, b: Array) -> float:
-    """|a - b| in plain floats (numpy's per-call overhead dominated the search's bookkeeping)."""
-    return math.dist(a.tolist(), b.tolist())
+    rows = [alt.tolist()] if alt.ndim == 1 else alt.tolist()
+    return [(tuple(r), None) for r in rows]
 
 
 def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
@@ -75,53 +88,91 @@ def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
                    lower_bound: Callable[[Array], float] | None = None) -> SearchResult:
     """Shortest sequence of sub-goals from start to goal found best-first.
 
-    `world` is a `CollisionWorld` (first_hit, in_bounds, obstacles);
-    `candidates(obstacle, s, f, margin)` returns alternatives as points (d,)
-    or chains (k, d) visited in order. `max_expansions` and `time_limit_s`
-    bound the work for rules whose sub-goals are not from a finite set.
+    `world` is a `CollisionWorld` (first_hit, in_bounds, obstacles; a
+    `first_hit_chain` when it has one); `candidates(obstacle, s, f, margin)`
+    returns alternatives as points (d,) or chains (k, d) visited in order (or
+    `Detour`s). `max_expansions` and `time_limit_s` bound the work for rules
+    whose sub-goals are not from a finite set.
     `lower_bound(p)`, when given, is a consistent lower bound on the path
     length from p to the goal better informed than the straight line (e.g.
     `planner.walls`); it is costly, so an entry is ranked by the straight
     line when pushed and re-ranked by the bound at its first point when it
     comes to the top (lazy evaluation keeps the best-first order).
+
+    A popped entry's chain is walked up to its first closed key; the
+    segments of that walk are checked together (`first_hit_chain`: one
+    vectorised bounding-box test for the whole chain), and the walk stops at
+    the first blocked one exactly as a segment-by-segment walk would. An
+    entry whose first point is already closed when it would be pushed is
+    not pushed: popping it could only find that point closed.
     """
     deadline = time.perf_counter() + time_limit_s
-    start = np.asarray(start, float)
-    goal = np.asarray(goal, float)
-    goal_key = _key(goal)
-    points: list[Array] = [start]
-    keys: list = [_key(start)]
+    dist = math.dist
+    goal_t = tuple(np.asarray(goal, float).tolist())
+    start_t = tuple(np.asarray(start, float).tolist())
+    goal_key = point_key(goal_t)
+    points: list[tuple] = [start_t]
+    keys: list = [point_key(start_t)]
     parent: list[int] = [-1]
     g: list[float] = [0.0]
-    closed: dict[tuple, int] = {_key(start): 0}
+    closed: dict[tuple, int] = {keys[0]: 0}
     heap: list = []
     counter = 0
     asked: set = set()
     expansions = 0
+    chain_hit = getattr(world, "first_hit_chain", None)
+    in_bounds = world.in_bounds
+    bounds_memo: dict[tuple, bool] = {}
 
-    def push(node: int, chain: list[tuple[Array, object]]) -> None:
+    def push(node: int, chain: list[Step]) -> None:
         nonlocal counter
+        q0, k0 = chain[0]
+        if (k0 if k0 is not None else point_key(q0)) in closed:
+            return
         cost = g[node]
         prev = points[node]
         for q, _ in chain:
-            cost += _dist(prev, q)
+            cost += dist(prev, q)
             prev = q
         counter += 1
-        heapq.heappush(heap, (cost + _dist(prev, goal), counter, node, chain, lower_bound is None))
+        heapq.heappush(heap, (cost + dist(prev, goal_t), counter, node, chain, lower_bound is None))
 
-    to_goal = [(goal, goal_key)]
+    to_goal = [(goal_t, goal_key)]
     push(0, to_goal)
     while heap:
         rank, _, node, chain, ranked = heapq.heappop(heap)
         if not ranked:
             first = chain[0][0]
-            better = g[node] + _dist(points[node], first) + lower_bound(first)
+            better = g[node] + dist(points[node], first) + lower_bound(np.array(first))
             if better > rank + 1e-9:
                 counter += 1
                 heapq.heappush(heap, (better, counter, node, chain, True))
                 continue
+        # The steps this walk can reach: up to the first closed (or repeated) key, within the budget.
+        seen = set()
+        walk = [points[node]]
+        chain_keys = []  # the keys of the steps looked at here, for the walk below
+        room = max_expansions - expansions
+        for q, k in chain:
+            if k is None:
+                k = point_key(q)
+            chain_keys.append(k)
+            if k in closed or k in seen or len(walk) > room:
+                break
+            seen.add(k)
+            walk.append(q)
+        blocked_at, blocked_hit, checked = -1, None, 0  # without a batched check: segment by segment below
+        if chain_hit is not None and len(walk) > 1:
+            checked = len(walk) - 1
+            found = chain_hit(walk)
+            if found is not None:
+                blocked_at, blocked_hit = found
         cur = node
         for pos, (q, k) in enumerate(chain):
+            if pos < len(chain_keys):
+                k = chain_keys[pos]
+            elif k is None:
+                k = point_key(q)
             if k in closed:
                 if cur != node:
                     push(cur, to_goal)
@@ -129,12 +180,17 @@ def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
             expansions += 1
             if expansions > max_expansions or (expansions % 64 == 0 and time.perf_counter() > deadline):
                 return SearchResult(None, expansions, f"search budget exhausted after {expansions} expansions")
-            hit = world.first_hit(points[cur], q)
+            if pos == blocked_at:
+                hit = blocked_hit
+            elif pos < checked:  # before the blocked segment of the checked walk: free
+                hit = None
+            else:
+                hit = world.first_hit(points[cur], q)
             if hit is None:
                 points.append(q)
                 keys.append(k)
                 parent.append(cur)
-                g.append(g[cur] + _dist(points[cur], q))
+                g.append(g[cur] + dist(points[cur], q))
                 cur = len(points) - 1
                 closed[k] = cur
                 if k == goal_key:
@@ -152,11 +208,14 @@ def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
             asked.add(ask)
             rest = [] if k == goal_key else list(chain[pos:])
             obstacle = world.obstacles[hit.index]
-            for alt in candidates(obstacle, points[cur], q, margin):
+            for alt in candidates(obstacle, np.array(points[cur]), np.array(q), margin):
                 alt_chain = _steps(alt)
                 inside = []
                 for step in alt_chain:
-                    if not world.in_bounds(step[0]):
+                    ok = bounds_memo.get(step[0])
+                    if ok is None:
+                        ok = bounds_memo[step[0]] = in_bounds(step[0])
+                    if not ok:
                         break
                     inside.append(step)
                 if not inside:

@@ -108,27 +108,30 @@ def _cross(o: Array, a: Array, b: Array) -> Array:
 
 @dataclass(frozen=True)
 class _Ring:
-    """A convex CCW polygon with its neighbour arrays, prepared once per hull.
+    """A convex CCW polygon with its neighbour offsets as plain floats, prepared once per hull.
 
-    The candidate functions run a few hundred times per plan on the same
-    hulls; precomputing the rolled arrays keeps each call to a handful of
-    vectorised operations instead of a Python loop over vertices.
+    The candidate functions run a few dozen to a few hundred times per plan
+    on the same hulls, each on a few to a few dozen vertices: at that size
+    numpy's per-call overhead cost more than the arithmetic, so the tests
+    below are float loops over these lists (same operations, same order as
+    the vectorised expressions they replaced, so the same results).
     """
 
     poly: Array
-    nxt: Array  # poly[i + 1]
-    to_prev: Array  # poly[i - 1] - poly[i]
-    to_next: Array  # poly[i + 1] - poly[i]
-    prev_index: Array  # i - 1 (mod k)
-    centroid: Array
+    xs: tuple  # vertex coordinates
+    ys: tuple
+    prev: tuple  # (poly[i - 1] - poly[i]) per vertex, (x, y)
+    next: tuple  # (poly[i + 1] - poly[i]) per vertex, (x, y)
+    centroid: tuple
 
     @classmethod
     def of(cls, poly: Array) -> "_Ring":
         poly = np.asarray(poly, float)
         nxt = np.roll(poly, -1, axis=0)
         prv = np.roll(poly, 1, axis=0)
-        k = len(poly)
-        return cls(poly, nxt, prv - poly, nxt - poly, (np.arange(k) - 1) % k, poly.mean(axis=0))
+        cx, cy = poly.mean(axis=0).tolist()
+        return cls(poly, tuple(poly[:, 0].tolist()), tuple(poly[:, 1].tolist()),
+                   tuple(map(tuple, (prv - poly).tolist())), tuple(map(tuple, (nxt - poly).tolist())), (cx, cy))
 
 
 @lru_cache(maxsize=65536)
@@ -136,16 +139,18 @@ def _hull_ring(obstacle, margin: float) -> _Ring:
     return _Ring.of(hull(obstacle, margin))
 
 
-def _tangents(ring: _Ring, s: Array, tol: float = 1e-12) -> list[int]:
-    d = ring.poly - s
-    dn = ring.nxt - s
-    side = d[:, 0] * dn[:, 1] - d[:, 1] * dn[:, 0]  # cross(v_i - s, v_{i+1} - s)
-    scale = tol * (1.0 + float(np.abs(d).max()) ** 2)
-    facing = side > scale
-    if facing.all():
+def _tangents(ring: _Ring, sx: float, sy: float, tol: float = 1e-12) -> list[int]:
+    dx = [x - sx for x in ring.xs]
+    dy = [y - sy for y in ring.ys]
+    m = max(max(dx), -min(dx), max(dy), -min(dy))  # the largest |coordinate| of v - s
+    scale = tol * (1.0 + m ** 2)
+    # cross(v_i - s, v_{i+1} - s) > scale: edge i is seen counter-clockwise from s.
+    facing = [x0 * y1 - y0 * x1 > scale
+              for x0, y0, x1, y1 in zip(dx, dy, dx[1:] + dx[:1], dy[1:] + dy[:1])]
+    if all(facing):
         return []  # s inside (every edge seen counter-clockwise)
     # i is a tangent vertex where the edge before and the edge after face s differently.
-    return np.flatnonzero(facing[ring.prev_index] != facing).tolist()
+    return [i for i, (before, after) in enumerate(zip(facing[-1:] + facing[:-1], facing)) if before != after]
 
 
 def tangent_indices(poly: Array, s: Array, tol: float = 1e-12) -> list[int]:
@@ -153,58 +158,65 @@ def tangent_indices(poly: Array, s: Array, tol: float = 1e-12) -> list[int]:
 
     Empty when s lies inside the polygon.
     """
-    return _tangents(_Ring.of(poly), np.asarray(s, float), tol)
+    s = np.asarray(s, float)
+    return _tangents(_Ring.of(poly), float(s[0]), float(s[1]), tol)
 
 
-def _leaving(ring: _Ring, f: Array) -> tuple[Array, Array]:
-    """Per vertex j: the ray j -> f keeps the polygon on its left (first) / right (second).
+def _wrap(ring: _Ring, sx: float, sy: float, i_s: int, fx: float, fy: float) -> list[int]:
+    """Indices of the hull vertices from tangent vertex i_s around the far side until f is in view.
 
-    At a vertex with both neighbours on one side of the ray, the way on to f
-    does not enter the polygon: the wrap can stop there.
+    It stops at the first vertex j where the ray j -> f keeps the polygon
+    on its left (a CCW wrap) or right (CW): with both neighbours on one side
+    of the ray, the way on to f does not enter the polygon.
     """
-    d = f - ring.poly
-    c1 = d[:, 0] * ring.to_prev[:, 1] - d[:, 1] * ring.to_prev[:, 0]  # cross(f - v, v_prev - v)
-    c2 = d[:, 0] * ring.to_next[:, 1] - d[:, 1] * ring.to_next[:, 0]  # cross(f - v, v_next - v)
-    scale = 1e-12 * (1.0 + np.abs(d).max(axis=1)) ** 2
-    left = (c1 >= -scale) & (c2 >= -scale)
-    right = (c1 <= scale) & (c2 <= scale)
-    return left, right
-
-
-def _wrap(ring: _Ring, s: Array, i_s: int, leaving: tuple[Array, Array]) -> Array:
-    """Hull vertices from tangent vertex i_s around the far side until f is in view."""
-    poly = ring.poly
-    k = len(poly)
-    ccw_turn = _cross(s, poly[i_s], ring.centroid) > 0  # obstacle on the left: go CCW
-    stop = leaving[0] if ccw_turn else leaving[1]
-    order = (i_s + (1 if ccw_turn else -1) * np.arange(k)) % k
-    found = np.flatnonzero(stop[order])
-    if found.size:
-        return poly[order[: found[0] + 1]]
-    return poly[np.append(order, i_s)]  # f never comes into view: once round
+    xs, ys, prev, nxt = ring.xs, ring.ys, ring.prev, ring.next
+    k = len(xs)
+    cx, cy = ring.centroid
+    ax, ay = xs[i_s], ys[i_s]
+    ccw_turn = (ax - sx) * (cy - sy) - (ay - sy) * (cx - sx) > 0  # obstacle on the left: go CCW
+    step = 1 if ccw_turn else -1
+    chain = []
+    j = i_s
+    for _ in range(k):
+        chain.append(j)
+        dx, dy = fx - xs[j], fy - ys[j]
+        px, py = prev[j]
+        nx, ny = nxt[j]
+        c1 = dx * py - dy * px  # cross(f - v, v_prev - v)
+        c2 = dx * ny - dy * nx  # cross(f - v, v_next - v)
+        t = 1.0 + max(abs(dx), abs(dy))
+        scale = 1e-12 * (t * t)
+        if (c1 >= -scale and c2 >= -scale) if ccw_turn else (c1 <= scale and c2 <= scale):
+            return chain
+        j = (j + step) % k
+    chain.append(i_s)  # f never comes into view: once round
+    return chain
 
 
 def wrap_chain(poly: Array, s: Array, f: Array, i_s: int) -> Array:
     """Hull vertices from tangent vertex i_s around the far side until f is in view."""
     ring = _Ring.of(poly)
-    return _wrap(ring, np.asarray(s, float), i_s, _leaving(ring, np.asarray(f, float)))
+    s = np.asarray(s, float)
+    f = np.asarray(f, float)
+    return ring.poly[_wrap(ring, float(s[0]), float(s[1]), i_s, float(f[0]), float(f[1]))]
 
 
 def _ring_candidates(ring: _Ring, s: Array, f: Array) -> list[Array]:
     poly = ring.poly
-    tangents = _tangents(ring, s)
+    sx, sy = float(s[0]), float(s[1])
+    fx, fy = float(f[0]), float(f[1])
+    tangents = _tangents(ring, sx, sy)
     if not tangents:
         return [p.copy() for p in poly]
-    leaving = _leaving(ring, f)
-    k = len(poly)
+    k = len(ring.xs)
     out = []
     for i in tangents:
-        dx, dy = poly[i, 0] - s[0], poly[i, 1] - s[1]
+        dx, dy = ring.xs[i] - sx, ring.ys[i] - sy
         if dx * dx + dy * dy <= 1e-24:  # s is this vertex: go on to its neighbours
             for j in ((i - 1) % k, (i + 1) % k):
-                out.append(_wrap(ring, s, j, leaving))
+                out.append(poly[_wrap(ring, sx, sy, j, fx, fy)])
         else:
-            out.append(_wrap(ring, s, i, leaving))
+            out.append(poly[_wrap(ring, sx, sy, i, fx, fy)])
     return out
 
 

@@ -104,3 +104,72 @@ def test_vectorised_wrap_matches_the_vertex_walk(obstacle):
         assert len(chains) == len(expected)
         for got, want in zip(chains, expected):
             np.testing.assert_array_equal(got, want)
+
+
+def _true_first_entry(world, a, b):
+    """The smallest exact entry over every obstacle (no box filter at all)."""
+    ts = [o.segment_entry(a, b, world.clearance) for o in world.obstacles]
+    ts = [t for t in ts if t is not None]
+    return min(ts) if ts else None
+
+
+def _random_world(rng, n, dim=2):
+    from planner.obstacles import Sphere
+
+    shapes = []
+    for _ in range(n):
+        kind = rng.integers(4) if dim == 2 else 0
+        c = rng.uniform(0, 20, dim)
+        if dim == 3:
+            shapes.append(Sphere(tuple(c), float(rng.uniform(0.3, 2))))
+        elif kind == 0:
+            shapes.append(Circle(tuple(c), float(rng.uniform(0.3, 2))))
+        elif kind == 1:
+            shapes.append(Rectangle(tuple(c), tuple(rng.uniform(0.5, 3, 2)), float(rng.uniform(0, 90))))
+        elif kind == 2:
+            shapes.append(Ellipse(tuple(c), tuple(rng.uniform(0.3, 2, 2)), float(rng.uniform(0, 180))))
+        else:
+            shapes.append(Polygon(tuple(map(tuple, c + rng.uniform(-1.5, 1.5, (3, 2))))))
+    return CollisionWorld(shapes, clearance=float(rng.choice([0.0, 0.3])), dim=dim)
+
+
+@pytest.mark.parametrize("n,dim", [(3, 2), (40, 2), (300, 2), (30, 3)])
+def test_first_hit_is_the_true_first_entry_before_and_after_the_grid(n, dim):
+    rng = np.random.default_rng(n + dim)
+    world = _random_world(rng, n, dim)
+    for i in range(400):  # the first queries go without the cell grid, the later ones with it
+        a = rng.uniform(-2, 22, dim)
+        b = a + rng.normal(0, 2.0 if i % 3 else 15.0, dim)  # short (grid) and long (vectorised) segments
+        if i % 11 == 0:
+            b[0] = a[0]  # an axis the segment does not move along
+        hit, t = world.first_hit(a, b), _true_first_entry(world, a, b)
+        assert (hit is None) == (t is None), (a, b)
+        if hit is not None:
+            assert hit.t == t
+            assert world.obstacles[hit.index].segment_entry(a, b, world.clearance) == t
+    assert world._grids, "the grid was never built: the test would not cover it"
+
+
+@pytest.mark.parametrize("n", [5, 60, 400])
+def test_chain_and_batch_checks_agree_with_per_segment_first_hit(n):
+    rng = np.random.default_rng(n)
+    world = _random_world(rng, n)
+    single = _random_world(np.random.default_rng(n), n)  # the same obstacles, asked segment by segment
+    for _ in range(150):
+        k = int(rng.integers(2, 12))
+        pts = np.cumsum(np.vstack([rng.uniform(0, 20, 2), rng.normal(0, 2.5, (k - 1, 2))]), axis=0)
+        want = None
+        for j in range(k - 1):
+            hit = single.first_hit(pts[j], pts[j + 1])
+            if hit is not None:
+                want = (j, hit.index, hit.t)
+                break
+        got = world.first_hit_chain(pts)
+        assert (got is None and want is None) or (got[0], got[1].index, got[1].t) == want
+        hits = world.first_hits(pts[:-1], pts[1:])
+        for j, hit in enumerate(hits):
+            ref = single.first_hit(pts[j], pts[j + 1])
+            assert (hit is None) == (ref is None)
+            if hit is not None:
+                assert (hit.index, hit.t) == (ref.index, ref.t)
+                np.testing.assert_array_equal(hit.point, ref.point)
