@@ -97,8 +97,10 @@ def test_inclusion_pieces_cover_exactly_the_outside(pts):
     assert all(is_convex(p) for p in pieces)
     outside = box(x0, y0, x1, y1).difference(poly)
     union = unary_union(shapes)
-    assert union.intersection(poly).area < 1e-6 * poly.area  # nothing inside the fence is blocked
-    assert outside.difference(union).area < 1e-6 * poly.area  # everything outside it is
+    # Areas to rounding, measured against the world's size (a sliver fence's own area can be ~1 m^2).
+    tol = 1e-6 * max(poly.area, 1e-3 * box(x0, y0, x1, y1).area)
+    assert union.intersection(poly).area < tol  # nothing inside the fence is blocked
+    assert outside.difference(union).area < tol  # everything outside it is
 
 
 def test_l_shape_is_split_into_two_convex_pieces():
