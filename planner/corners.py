@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Callable, Optional
 
 import numpy as np
@@ -112,9 +113,17 @@ class TurnFailure:
 # ---------------------------------------------------------------- a filleted planar polyline
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _Fillet:
-    """A 2D polyline with an arc of radius R at every interior vertex, parametrised by arc length."""
+    """A 2D polyline with an arc of radius R at every interior vertex, parametrised by arc length.
+
+    Pieces, in order: line 0, then (arc i, line i) for i = 1..n-2; piece k
+    runs from knots[k] to knots[k + 1]. `evaluate` looks every s up in one
+    per-piece table (no loop over pieces); the per-vertex arrays are
+    columns of one table too. The sizes are small (tens of vertices, a few
+    hundred samples), so the construction is plain float arithmetic and the
+    cost is mostly the number of numpy calls.
+    """
 
     pts: Array
     radius: float
@@ -126,41 +135,71 @@ class _Fillet:
     ends: Array  # (n, 2)
     knots: Array  # arc length at: start, then A_i, B_i per interior vertex, end
     mid_s: Array  # (n,) arc length at each vertex's arc midpoint (its own position at the ends)
+    seg_len: Array  # (n-1,) segment lengths
+    # Per piece: knot, first point (a line's start, an arc's centre), a line's end minus start (0 for an arc),
+    # a line's length (inf when under 1e-12, so that w = 0; 1 for an arc), an arc's start angle about its
+    # centre and its turn sign (0 and 1 for a line).
+    pieces: Array  # (pieces, 8)
+    arc_pieces: bool  # some arc piece has positive length (evaluate needs the arc formula)
+    _samples: dict = field(default_factory=dict, compare=False, repr=False)  # arc_samples by step
 
     @classmethod
     def build(cls, pts: Array, radius: float) -> "_Fillet":
+        pts = np.asarray(pts, float)
         n = len(pts)
-        seg = np.diff(pts, axis=0)
-        L = np.linalg.norm(seg, axis=1)
-        u = seg / np.maximum(L, 1e-300)[:, None]
-        tangent, theta, sign = np.zeros(n), np.zeros(n), np.ones(n)
-        centers, starts, ends = pts.copy(), pts.copy(), pts.copy()
+        P = pts.tolist()
+        Ls, u = [], []
+        for (x0, y0), (x1, y1) in zip(P, P[1:]):
+            dx, dy = x1 - x0, y1 - y0
+            d = math.sqrt(dx * dx + dy * dy)
+            Ls.append(d)
+            d = max(d, 1e-300)
+            u.append((dx / d, dy / d))
+        # Per vertex: tangent, theta, sign, centre x y, start x y, end x y, mid_s.
+        V = [[0.0, 0.0, 1.0, x, y, x, y, x, y, 0.0] for x, y in P]
         for i in range(1, n - 1):
-            a, b = u[i - 1], u[i]
-            cross = float(a[0] * b[1] - a[1] * b[0])
+            ax, ay = u[i - 1]
+            bx, by = u[i]
+            cross = ax * by - ay * bx
             # atan2, not acos: exact near 0, so a vertex inserted on a straight line turns by 0, not 1e-8.
-            th = math.atan2(abs(cross), float(a @ b))
+            th = math.atan2(abs(cross), ax * bx + ay * by)
             if th < 1e-9 or radius <= 0:
                 continue
             sg = 1.0 if cross >= 0 else -1.0
             t = radius * math.tan(th / 2)
-            theta[i], sign[i], tangent[i] = th, sg, t
-            starts[i] = pts[i] - t * a
-            ends[i] = pts[i] + t * b
-            centers[i] = starts[i] + radius * sg * np.array([-a[1], a[0]])
+            px, py = P[i]
+            sx, sy = px - t * ax, py - t * ay
+            rs = radius * sg
+            V[i] = [t, th, sg, sx + rs * -ay, sy + rs * ax, sx, sy, px + t * bx, py + t * by, 0.0]
         knots = [0.0]
-        mid = np.zeros(n)
         s = 0.0
         for i in range(n - 1):
-            s += L[i] - tangent[i] - tangent[i + 1]
+            s += Ls[i] - V[i][0] - V[i + 1][0]
             if i + 1 < n - 1:
                 knots.append(s)
-                mid[i + 1] = s + radius * theta[i + 1] / 2
-                s += radius * theta[i + 1]
+                th = V[i + 1][1]
+                V[i + 1][9] = s + radius * th / 2
+                s += radius * th
                 knots.append(s)
         knots.append(s)
-        mid[-1] = s
-        return cls(pts, radius, tangent, theta, sign, centers, starts, ends, np.array(knots), mid)
+        V[-1][9] = s
+        rows = []
+        arc_pieces = False
+        for k in range(len(knots) - 1):
+            if k % 2 == 0:  # line from B of vertex k/2 (or the start) to A of vertex k/2 + 1
+                i = k // 2
+                ax, ay = P[0] if i == 0 else V[i][7:9]
+                bx, by = P[-1] if i + 1 == n - 1 else V[i + 1][5:7]
+                span = knots[k + 1] - knots[k]
+                rows.append([knots[k], ax, ay, bx - ax, by - ay, span if span > 1e-12 else math.inf, 0.0, 1.0])
+            else:  # arc at vertex (k + 1) // 2
+                v = V[(k + 1) // 2]
+                cx, cy = v[3], v[4]
+                rows.append([knots[k], cx, cy, 0.0, 0.0, 1.0, math.atan2(v[6] - cy, v[5] - cx), v[2]])
+                arc_pieces = arc_pieces or knots[k + 1] > knots[k]
+        V = np.array(V)
+        return cls(pts, radius, V[:, 0], V[:, 1], V[:, 2], V[:, 3:5], V[:, 5:7], V[:, 7:9], np.array(knots),
+                   V[:, 9], np.array(Ls), np.array(rows), arc_pieces and radius > 0)
 
     @property
     def length(self) -> float:
@@ -168,119 +207,231 @@ class _Fillet:
 
     def overflow(self) -> Array:
         """Per segment, how much the two arcs at its ends overrun it (> 0: they do not fit)."""
-        L = np.linalg.norm(np.diff(self.pts, axis=0), axis=1)
-        return self.tangent[:-1] + self.tangent[1:] - L
+        return self.tangent[:-1] + self.tangent[1:] - self.seg_len
 
     def evaluate(self, s: Array) -> Array:
-        s = np.clip(np.asarray(s, float), 0.0, self.length)
-        out = np.empty((len(s), 2))
-        n = len(self.pts)
-        # Pieces: line 0, then (arc i, line i) for i = 1..n-2.
-        piece = np.searchsorted(self.knots, s, side="right") - 1
-        piece = np.clip(piece, 0, len(self.knots) - 2)
-        for k in np.unique(piece):
-            m = piece == k
-            s0 = self.knots[k]
-            if k % 2 == 0:  # line from B of vertex k/2 (or the start) to A of vertex k/2 + 1
-                i = k // 2
-                a = self.pts[0] if i == 0 else self.ends[i]
-                b = self.pts[-1] if i + 1 == n - 1 else self.starts[i + 1]
-                span = self.knots[k + 1] - s0
-                w = ((s[m] - s0) / span)[:, None] if span > 1e-12 else np.zeros((int(m.sum()), 1))
-                out[m] = a + w * (b - a)
-            else:  # arc at vertex (k + 1) // 2
-                i = (k + 1) // 2
-                c = self.centers[i]
-                phi0 = math.atan2(self.starts[i][1] - c[1], self.starts[i][0] - c[0])
-                phi = phi0 + self.sign[i] * (s[m] - s0) / self.radius
-                out[m] = c + self.radius * np.column_stack([np.cos(phi), np.sin(phi)])
-        return out
+        knots = self.knots
+        s = np.minimum(np.maximum(np.asarray(s, float), 0.0), knots[-1])
+        piece = np.minimum(np.maximum(np.searchsorted(knots, s, side="right") - 1, 0), len(knots) - 2)
+        row = self.pieces[piece]
+        ds = s - row[:, 0]
+        line = row[:, 1:3] + (ds / row[:, 5])[:, None] * row[:, 3:5]
+        if not self.arc_pieces:  # every s on a line (an arc piece of length 0 is never looked up)
+            return line
+        phi = row[:, 6] + row[:, 7] * ds / self.radius
+        circle = np.empty_like(line)
+        np.cos(phi, out=circle[:, 0])
+        np.sin(phi, out=circle[:, 1])
+        arc = row[:, 1:3] + self.radius * circle
+        return np.where((piece & 1).astype(bool)[:, None], arc, line)
 
     def arc_samples(self, step: float) -> Array:
-        """Arc-length positions of every knot and of arc subdivisions at most `step` radians apart."""
-        out = [self.knots]
-        for i in range(1, len(self.pts) - 1):
-            if self.theta[i] > 0:
-                k = max(1, math.ceil(self.theta[i] / step))
-                s0 = self.knots[2 * i - 1]
-                out.append(s0 + self.radius * self.theta[i] * np.arange(1, k) / k)
-        return np.unique(np.concatenate(out))
+        """Arc-length positions of every knot and of arc subdivisions at most `step` radians apart.
+
+        Sorted and without repeats (np.unique), listed in order along the
+        curve; kept per step.
+        """
+        got = self._samples.get(step)
+        if got is not None:
+            return got
+        knots = self.knots.tolist()
+        theta = self.theta.tolist()
+        radius = self.radius
+        out = [knots[0]]
+        for k in range(1, len(knots)):
+            th = theta[k // 2] if k % 2 == 0 else 0.0  # knots[k - 1] .. knots[k] is the arc of vertex k / 2
+            if th > 0:
+                m = max(1, math.ceil(th / step))
+                if m > 16:
+                    out.extend((knots[k - 1] + radius * th * np.arange(1, m) / m).tolist())
+                else:
+                    rt, s0 = radius * th, knots[k - 1]
+                    out.extend([s0 + rt * j / m for j in range(1, m)])
+            out.append(knots[k])
+        if all(a < b for a, b in zip(out, out[1:])):
+            got = np.array(out)
+        else:  # repeated knots (a zero-length line), or arcs that overrun their segments
+            got = np.unique(np.array(out))
+        got.flags.writeable = False
+        self._samples[step] = got
+        return got
 
     def in_arc(self, s: Array) -> Array:
         """Index of the vertex whose arc contains s (strictly inside), else -1."""
-        piece = np.searchsorted(self.knots, s, side="right") - 1
-        inside = (piece % 2 == 1) & (s > self.knots[np.clip(piece, 0, len(self.knots) - 1)] + 1e-12)
-        return np.where(inside, (piece + 1) // 2, -1)
+        knots = self.knots
+        piece = np.searchsorted(knots, s, side="right") - 1
+        inside = (piece & 1).astype(bool) & (s > knots[np.minimum(np.maximum(piece, 0), len(knots) - 1)] + 1e-12)
+        return np.where(inside, (piece + 1) >> 1, -1)
 
 
 # ---------------------------------------------------------------- building the curve
 
 
-@dataclass(frozen=True)
 class _Curve:
-    points: Array  # (m, d) samples
-    h_arc: Array  # (m-1,) vertex index of the horizontal arc each chord lies on, -1 none
-    v_arc: Array  # (m-1,) same for the profile
-    sag: Array  # (m-1,) chord sagitta bound
-    ground: _Fillet
-    profile: _Fillet | None
-    groups: list[list[int]]  # polyline vertices per ground-track vertex (a vertical segment shares one)
+    """A polyline's ground track and profile fillets, and (on first use) its samples.
+
+    The fillets are built at once; `points`, `h_arc`, `v_arc` and `sag` are
+    computed when first asked for, so a round of the fixes that only merges
+    corners (fix 3) never samples the curve.
+    """
+
+    def __init__(self, poly: Array, r1: float, r2: float):
+        self.poly = poly
+        self.r2 = r2
+        xy, self.groups = _dedupe_xy(poly)  # polyline vertices per ground-track vertex (a vertical segment
+        self.ground = _Fillet.build(xy, r1 * RADIUS_PAD if r1 > 0 else 0.0)  # shares one)
+
+    @cached_property
+    def profile(self) -> _Fillet | None:
+        poly = self.poly
+        if poly.shape[1] == 2:
+            return None
+        s_of_vertex = np.zeros(len(poly))
+        for gi, g in enumerate(self.groups):
+            s_of_vertex[g] = self.ground.mid_s[gi]
+        prof_pts = np.column_stack([s_of_vertex, poly[:, 2]])
+        # The profile's horizontal distance is measured along arcs of the ground track, an autopilot's (and a
+        # checker's) along chords between waypoints: a wider pad keeps the chord-measured radius above R2.
+        return _Fillet.build(prof_pts, self.r2 * PROFILE_PAD if self.r2 > 0 else 0.0)
+
+    @cached_property
+    def _sampled(self) -> tuple:
+        ground, profile = self.ground, self.profile
+        step = math.radians(MAX_STEP_DEG)
+        if profile is None:
+            s = ground.arc_samples(step)
+            pts = ground.evaluate(s)
+            mids = 0.5 * (s[:-1] + s[1:])
+            h = ground.in_arc(mids)
+            sag = np.where(h >= 0, ground.radius * (1 - math.cos(step / 2)), 0.0)
+            return pts, h, np.full(len(h), -1), sag, None
+        # Sample in profile arc length tau; ground-track knots and arc steps mapped to tau.
+        table_tau = profile.arc_samples(step / 8)
+        table_s = profile.evaluate(table_tau)[:, 0]
+        g_s = ground.arc_samples(step)
+        g_tau = np.interp(g_s, table_s, table_tau)
+        tau = np.unique(np.concatenate([profile.arc_samples(step), g_tau]))
+        mid_tau = 0.5 * (tau[:-1] + tau[1:])
+        both = profile.evaluate(np.concatenate([tau, mid_tau]))  # one lookup for the samples and chord middles
+        sz, mid_s = both[:len(tau)], both[len(tau):, 0]
+        pts = np.column_stack([ground.evaluate(sz[:, 0]), sz[:, 1]])
+        h = ground.in_arc(mid_s)
+        v = profile.in_arc(mid_tau)
+        sag = (np.where(h >= 0, ground.radius * (1 - math.cos(step / 2)), 0.0)
+               + np.where(v >= 0, profile.radius * (1 - math.cos(step / 2)), 0.0))
+        return pts, h, v, sag, (table_tau, table_s)
+
+    @property
+    def points(self) -> Array:  # (m, d) samples
+        return self._sampled[0]
+
+    @property
+    def h_arc(self) -> Array:  # (m-1,) vertex index of the horizontal arc each chord lies on, -1 none
+        return self._sampled[1]
+
+    @property
+    def v_arc(self) -> Array:  # (m-1,) same for the profile
+        return self._sampled[2]
+
+    @property
+    def sag(self) -> Array:  # (m-1,) chord sagitta bound
+        return self._sampled[3]
+
+    @property
+    def table(self) -> tuple[Array, Array] | None:  # (tau, s): the profile every MAX_STEP_DEG / 8, s per tau
+        return self._sampled[4]
 
 
 def _dedupe_xy(poly: Array) -> tuple[Array, list[list[int]]]:
     groups: list[list[int]] = [[0]]
-    for i in range(1, len(poly)):
-        if np.linalg.norm(poly[i, :2] - poly[groups[-1][0], :2]) < 1e-9:
+    rows = poly[:, :2].tolist()
+    for i in range(1, len(rows)):
+        x, y = rows[i]
+        gx, gy = rows[groups[-1][0]]
+        dx, dy = x - gx, y - gy
+        if math.sqrt(dx * dx + dy * dy) < 1e-9:
             groups[-1].append(i)
         else:
             groups.append([i])
-    return np.array([poly[g[0], :2] for g in groups]), groups
+    return poly[[g[0] for g in groups], :2], groups
 
 
-def _build(poly: Array, r1: float, r2: float) -> _Curve:
-    dim = poly.shape[1]
-    xy, groups = _dedupe_xy(poly)
-    ground = _Fillet.build(xy, r1 * RADIUS_PAD if r1 > 0 else 0.0)
-    step = math.radians(MAX_STEP_DEG)
-    if dim == 2:
-        s = ground.arc_samples(step)
-        pts = ground.evaluate(s)
-        mids = 0.5 * (s[:-1] + s[1:])
-        h = ground.in_arc(mids)
-        sag = np.where(h >= 0, ground.radius * (1 - math.cos(step / 2)), 0.0)
-        return _Curve(pts, h, np.full(len(h), -1), sag, ground, None, groups)
-    s_of_vertex = np.zeros(len(poly))
-    for gi, g in enumerate(groups):
-        s_of_vertex[g] = ground.mid_s[gi]
-    prof_pts = np.column_stack([s_of_vertex, poly[:, 2]])
-    # The profile's horizontal distance is measured along arcs of the ground track, an autopilot's (and a
-    # checker's) along chords between waypoints: a wider pad keeps the chord-measured radius above R2.
-    profile = _Fillet.build(prof_pts, r2 * PROFILE_PAD if r2 > 0 else 0.0)
-    # Sample in profile arc length tau; ground-track knots and arc steps mapped to tau.
-    table_tau = profile.arc_samples(step / 8)
-    table_s = profile.evaluate(table_tau)[:, 0]
-    g_s = ground.arc_samples(step)
-    g_tau = np.interp(g_s, table_s, table_tau)
-    tau = np.unique(np.concatenate([profile.arc_samples(step), g_tau]))
-    sz = profile.evaluate(tau)
-    pts = np.column_stack([ground.evaluate(sz[:, 0]), sz[:, 1]])
-    mid_tau = 0.5 * (tau[:-1] + tau[1:])
-    mid_s = profile.evaluate(mid_tau)[:, 0]
-    h = ground.in_arc(mid_s)
-    v = profile.in_arc(mid_tau)
-    sag = (np.where(h >= 0, ground.radius * (1 - math.cos(step / 2)), 0.0)
-           + np.where(v >= 0, profile.radius * (1 - math.cos(step / 2)), 0.0))
-    return _Curve(pts, h, v, sag, ground, profile, groups)
+def _build(poly: Array, r1: float, r2: float, memo: dict | None = None) -> _Curve:
+    """The curve of `poly`; with `memo`, each polyline is built once (the curve is a pure function of it)."""
+    if memo is None:
+        return _Curve(poly.copy(), r1, r2)
+    key = ("curve", poly.shape, poly.tobytes(), r1, r2)
+    got = memo.get(key)
+    if got is None:
+        got = memo[key] = _Curve(poly.copy(), r1, r2)
+    return got
 
 
-def _colliding_chords(curve: _Curve, world) -> list[int]:
-    bad = []
+def _chord_free(curve: _Curve, world, k: int, seen: dict) -> bool:
+    """The world's answer for chord k of `curve` (capsule radius: the clearance plus its sagitta), kept in `seen`
+    by the chord's exact end points and radius."""
+    sag = float(curve.sag[k])
+    c = world.clearance + sag + (1e-9 if sag > 0 else 0.0)
     pts = curve.points
-    for k in range(len(pts) - 1):
-        c = world.clearance + curve.sag[k] + (1e-9 if curve.sag[k] > 0 else 0.0)
-        if not world.segment_free(pts[k], pts[k + 1], clearance=c):
+    key = (*pts[k].tolist(), *pts[k + 1].tolist(), c)
+    free = seen.get(key)
+    if free is None:
+        free = seen[key] = world.segment_free(pts[k], pts[k + 1], clearance=c)
+    return free
+
+
+def _colliding_chords(curve: _Curve, world, memo: dict | None = None) -> list[int]:
+    """Chords of `curve` whose capsule (the clearance plus the chord's sagitta) the world finds not free.
+
+    The chords on arcs are checked first, then those on no arc. Once one
+    chord is found bad, a chord is checked only while one of its arcs
+    (ground track, profile) has no bad chord yet: the list (in chord order)
+    holds every arc with a bad chord, which is what the fixes use, and is
+    empty only when every chord is free; it leaves out further chords on
+    those arcs and chords on no arc, so its first entry need not be the
+    first bad chord (`_first_bad` finds that). With `memo` the answer per
+    curve, and per chord, is kept for the rest of the `make_flyable` call.
+    """
+    if memo is not None:
+        got = memo.get(("bad", id(curve)))
+        if got is not None and got[0] is curve:
+            return got[1]
+        seen = memo.setdefault("chords", {})
+    else:
+        seen = {}
+    h, v = curve.h_arc.tolist(), curve.v_arc.tolist()
+    on_arc = [k for k in range(len(h)) if h[k] >= 0 or v[k] >= 0]
+    on_line = [k for k in range(len(h)) if h[k] < 0 and v[k] < 0]
+    bad: list[int] = []
+    known: set[tuple[str, int]] = set()  # arcs with a bad chord
+    for k in on_arc:
+        hk, vk = h[k], v[k]
+        if bad and (hk < 0 or ("h", hk) in known) and (vk < 0 or ("v", vk) in known):
+            continue
+        if not _chord_free(curve, world, k, seen):
             bad.append(k)
+            if hk >= 0:
+                known.add(("h", hk))
+            if vk >= 0:
+                known.add(("v", vk))
+    if not bad:
+        for k in on_line:
+            if not _chord_free(curve, world, k, seen):
+                bad.append(k)
+                break
+    bad.sort()
+    if memo is not None:
+        memo[("bad", id(curve))] = (curve, bad)
     return bad
+
+
+def _first_bad(curve: _Curve, world, memo: dict | None = None) -> int:
+    """The first chord of `curve`, in chord order, that is not free (-1 when none is)."""
+    seen = memo.setdefault("chords", {}) if memo is not None else {}
+    for k in range(len(curve.sag)):
+        if not _chord_free(curve, world, k, seen):
+            return k
+    return -1
 
 
 # ---------------------------------------------------------------- fixes
@@ -352,13 +503,14 @@ def _ground_corner_to_poly(curve: _Curve, gi: int) -> int:
 
 
 def _fix(poly: Array, world, r1: float, r2: float, max_rounds: int = 24,
-         marks: dict[int, str] | None = None) -> tuple[_Curve | None, Array, list, TurnFailure | None]:
+         marks: dict[int, str] | None = None,
+         memo: dict | None = None) -> tuple[_Curve | None, Array, list, TurnFailure | None]:
     """Fixes 1-3 on `poly`. `marks` labels vertices (by index) whatever the fixes do to them."""
     pushes: dict[tuple[str, int], int] = {}
     fixes: dict[int, str] = {}
     marks = dict(marks or {})
     for _ in range(max_rounds):
-        curve = _build(poly, r1, r2)
+        curve = _build(poly, r1, r2, memo)
         over = curve.ground.overflow()
         bad_seg = int(np.argmax(over)) if len(over) else -1
         if bad_seg >= 0 and over[bad_seg] > 1e-9:
@@ -382,7 +534,7 @@ def _fix(poly: Array, world, r1: float, r2: float, max_rounds: int = 24,
                 return None, poly, [], TurnFailure(k, tuple(map(float, poly[k])),
                                                    f"the climb or descent at corner {k} does not fit an arc of "
                                                    f"radius {r2:g}")
-        bad = _colliding_chords(curve, world)
+        bad = _colliding_chords(curve, world, memo)
         if not bad:
             labels = []
             for i in range(1, len(poly) - 1):
@@ -407,7 +559,8 @@ def _fix(poly: Array, world, r1: float, r2: float, max_rounds: int = 24,
                     fixes[idx] = "pushed"
                 changed = True
         if not changed:
-            k = int(np.clip(np.argmin([abs(float(np.linalg.norm(poly[j] - curve.points[bad[0]]))) for j in range(len(poly))]),
+            first = _first_bad(curve, world, memo)
+            k = int(np.clip(np.argmin([abs(float(np.linalg.norm(poly[j] - curve.points[first]))) for j in range(len(poly))]),
                             1, len(poly) - 2)) if len(poly) > 2 else 0
             return None, poly, [], TurnFailure(k, tuple(map(float, poly[k])),
                                                f"the turn at corner {k} cannot keep the clearance")
@@ -421,10 +574,10 @@ def _fix(poly: Array, world, r1: float, r2: float, max_rounds: int = 24,
 # ---------------------------------------------------------------- fix 4: the vertical manoeuvre
 
 
-def _settled(poly: Array, r1: float, r2: float) -> tuple[Array, _Curve] | None:
+def _settled(poly: Array, r1: float, r2: float, memo: dict | None = None) -> tuple[Array, _Curve] | None:
     """Fix 3 alone: merge overrunning turns until every ground arc fits its segments (None when one cannot)."""
     for _ in range(len(poly) + 1):
-        curve = _build(poly, r1, r2)
+        curve = _build(poly, r1, r2, memo)
         over = curve.ground.overflow()
         if not len(over) or float(over.max()) <= 1e-9:
             return poly, curve
@@ -435,9 +588,20 @@ def _settled(poly: Array, r1: float, r2: float) -> tuple[Array, _Curve] | None:
     return None
 
 
-def _flat_free(world, xy: Array, z: float, clearance: float) -> bool:
+def _flat_free(world, xy: Array, z: float, clearance: float, hint: list[int] | None = None) -> bool:
+    """The ground track xy flown level at z keeps `clearance`. `hint` holds the chord that last blocked
+    (checked first: the bisection's blocked levels are mostly blocked by the same chord)."""
     pts = np.column_stack([xy, np.full(len(xy), z)])
-    return all(world.segment_free(p, q, clearance=clearance) for p, q in zip(pts[:-1], pts[1:]))
+    order = range(len(pts) - 1)
+    if hint:
+        first = hint[0]
+        order = [first, *range(first), *range(first + 1, len(pts) - 1)]
+    for k in order:
+        if not world.segment_free(pts[k], pts[k + 1], clearance=clearance):
+            if hint is not None:
+                hint[:] = [k]
+            return False
+    return True
 
 
 def _top_altitude(world) -> float:
@@ -487,10 +651,11 @@ def _lift(poly: Array, curve: _Curve, lo: int, hi: int, world, r2: float) -> tup
     z_base = float(max(poly[i, 2] for i in members))
     top = _top_altitude(world)
     k = curve.groups[lo][0]
-    if top < z_base or not _flat_free(world, xy, top, tube):
+    hint: list[int] = []
+    if top < z_base or not _flat_free(world, xy, top, tube, hint):
         where = f"the ceiling (z = {top:g})" if getattr(world, "bounds", None) is not None else "the obstacles"
         return None, [], f"no level turn at corner {k} below {where} keeps the clearance"
-    if _flat_free(world, xy, z_base, tube):
+    if _flat_free(world, xy, z_base, tube, hint):
         z_fly = z_base
     else:
         z_lo, z_fly = z_base, top  # blocked, free
@@ -498,7 +663,7 @@ def _lift(poly: Array, curve: _Curve, lo: int, hi: int, world, r2: float) -> tup
             if z_fly - z_lo <= 1e-7 * (1.0 + abs(z_fly)):
                 break
             mid = 0.5 * (z_lo + z_fly)
-            if _flat_free(world, xy, mid, tube):
+            if _flat_free(world, xy, mid, tube, hint):
                 z_fly = mid
             else:
                 z_lo = mid
@@ -551,7 +716,7 @@ def _lift(poly: Array, curve: _Curve, lo: int, hi: int, world, r2: float) -> tup
     return new, marked, ""
 
 
-def _vertical(poly: Array, world, r1: float, r2: float) -> tuple[tuple | None, str]:
+def _vertical(poly: Array, world, r1: float, r2: float, memo: dict | None = None) -> tuple[tuple | None, str]:
     """Fix 4 (3D, r2 > 0): fly the ground-track turns whose arcs cut the clearance over it, at one level.
 
     Runs of consecutive ground corners whose plain arcs (after fix 3) cut the
@@ -563,11 +728,11 @@ def _vertical(poly: Array, world, r1: float, r2: float) -> tuple[tuple | None, s
     ground turn that does not fit its segments, or no arc cutting the
     clearance).
     """
-    settled = _settled(poly, r1, r2)
+    settled = _settled(poly, r1, r2, memo)
     if settled is None:
         return None, ""
     base, curve = settled
-    bad_arcs = sorted({int(curve.h_arc[k]) for k in _colliding_chords(curve, world) if curve.h_arc[k] >= 0})
+    bad_arcs = sorted({int(curve.h_arc[k]) for k in _colliding_chords(curve, world, memo) if curve.h_arc[k] >= 0})
     if not bad_arcs:
         return None, ""
     runs: list[list[int]] = []
@@ -581,7 +746,7 @@ def _vertical(poly: Array, world, r1: float, r2: float) -> tuple[tuple | None, s
     for option in options:
         new, marks = base, []
         for run in reversed(option):  # from the end, so earlier indices stay valid
-            lifted, marked, why = _lift(new, _build(new, r1, r2) if marks else curve, run[0], run[-1], world, r2)
+            lifted, marked, why = _lift(new, _build(new, r1, r2, memo) if marks else curve, run[0], run[-1], world, r2)
             if lifted is None:
                 reason = why
                 break
@@ -592,7 +757,7 @@ def _vertical(poly: Array, world, r1: float, r2: float) -> tuple[tuple | None, s
             if not all(world.in_bounds(p) for p in new):
                 reason = "the manoeuvre would leave the bounds"
                 continue
-            fixed_curve, fixed, labels, failure = _fix(new, world, r1, r2, marks={m: "vertical" for m in marks})
+            fixed_curve, fixed, labels, failure = _fix(new, world, r1, r2, marks={m: "vertical" for m in marks}, memo=memo)
             if fixed_curve is not None and all(world.in_bounds(p) for p in fixed_curve.points):
                 return (fixed_curve, fixed, labels), ""
             names = ", ".join(str(curve.groups[gi][0]) for run in option for gi in run)
@@ -604,34 +769,41 @@ def _vertical(poly: Array, world, r1: float, r2: float) -> tuple[tuple | None, s
 
 
 def _arcs(curve: _Curve, poly: Array) -> tuple[Arc, ...]:
-    out = []
     g = curve.ground
     dim = poly.shape[1]
-
-    def world_at(plane: str, s_or_tau: float) -> tuple[float, ...]:
-        if curve.profile is None:
-            return tuple(map(float, g.evaluate(np.array([s_or_tau]))[0]))
-        if plane == "h":
-            table_tau = curve.profile.arc_samples(math.radians(0.5))
-            tau = float(np.interp(s_or_tau, curve.profile.evaluate(table_tau)[:, 0], table_tau))
+    prof = curve.profile
+    # (plane, corner, radius, angle, centre, start and end in s (ground) or tau (profile)); the world points of
+    # every start and end are looked up together below.
+    found = []
+    for gi in np.flatnonzero(g.theta[1:-1] > 0).tolist():
+        gi += 1
+        found.append(("horizontal", curve.groups[gi][0], g.radius, math.degrees(g.theta[gi]), g.centers[gi],
+                      g.knots[2 * gi - 1], g.knots[2 * gi]))
+    n_h = len(found)
+    if prof is not None and dim == 3:
+        for i in np.flatnonzero(prof.theta[1:-1] > 1e-6).tolist():
+            i += 1
+            found.append(("vertical", i, prof.radius, math.degrees(prof.theta[i]), prof.centers[i],
+                          prof.knots[2 * i - 1], prof.knots[2 * i]))
+    if not found:
+        return ()
+    ends = np.array([e for f in found for e in f[5:]], float)
+    if prof is None:
+        where = g.evaluate(ends).tolist()
+    else:
+        step = math.radians(0.5)
+        if curve.table is not None and step == math.radians(MAX_STEP_DEG) / 8:
+            table_tau, table_s = curve.table
         else:
-            tau = s_or_tau
-        sz = curve.profile.evaluate(np.array([tau]))[0]
-        xy = g.evaluate(np.array([sz[0]]))[0]
-        return (float(xy[0]), float(xy[1]), float(sz[1]))
-
-    for gi in range(1, len(g.pts) - 1):
-        if g.theta[gi] > 0:
-            s0, s1 = g.knots[2 * gi - 1], g.knots[2 * gi]
-            out.append(Arc("horizontal", curve.groups[gi][0], g.radius, math.degrees(g.theta[gi]),
-                           world_at("h", s0), world_at("h", s1), tuple(map(float, g.centers[gi]))))
-    if curve.profile is not None and dim == 3:
-        p = curve.profile
-        for i in range(1, len(p.pts) - 1):
-            if p.theta[i] > 1e-6:
-                t0, t1 = p.knots[2 * i - 1], p.knots[2 * i]
-                out.append(Arc("vertical", i, p.radius, math.degrees(p.theta[i]),
-                               world_at("v", t0), world_at("v", t1), tuple(map(float, p.centers[i]))))
+            table_tau = prof.arc_samples(step)
+            table_s = prof.evaluate(table_tau)[:, 0]
+        tau = ends.copy()
+        tau[:2 * n_h] = np.interp(ends[:2 * n_h], table_s, table_tau)  # ground arcs' ends: s -> tau
+        sz = prof.evaluate(tau)
+        where = np.column_stack([g.evaluate(sz[:, 0]), sz[:, 1]]).tolist()
+    out = [Arc(plane, corner, radius, angle, tuple(where[2 * j]), tuple(where[2 * j + 1]),
+               tuple(map(float, center)))
+           for j, (plane, corner, radius, angle, center, _, _) in enumerate(found)]
     return tuple(sorted(out, key=lambda a: a.corner))
 
 
@@ -747,13 +919,14 @@ def make_flyable(polyline, world, r1: float, r2: float, replan: Replan | None = 
     candidates: list[tuple[Array, bool]] = [(original, False)]
     failure: TurnFailure | None = None
     tried = 0
+    memo: dict = {}  # curves and chord checks, shared by the fixes (see _build, _colliding_chords)
     while candidates:
         poly, replanned = candidates.pop(0)
         if len(poly) < 2:
             break
-        curve, fixed, labels, failure_now = _fix(poly.copy(), world, r1, r2_eff)
+        curve, fixed, labels, failure_now = _fix(poly.copy(), world, r1, r2_eff, memo=memo)
         if curve is None and r2_eff > 0:
-            found, why = _vertical(poly.copy(), world, r1, r2_eff)
+            found, why = _vertical(poly.copy(), world, r1, r2_eff, memo)
             if found is not None:
                 curve, fixed, labels = found
             elif failure_now is not None and why:
