@@ -21,10 +21,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
+from .memo import memo
 from .obstacles import Circle, Ellipse, Polygon, Rectangle
 from .subgoal_rules import register
 
@@ -73,7 +73,7 @@ def _hull_from_support(normals: Array, h: Array) -> Array:
     return np.column_stack([x, y])
 
 
-@lru_cache(maxsize=65536)
+@memo(65536)
 def _hull_cached(obstacle, margin: float, curve_normals: int, split_corners: bool) -> Array:
     if isinstance(obstacle, (Circle, Ellipse)):
         ang = 2 * math.pi * np.arange(curve_normals) / curve_normals
@@ -134,7 +134,7 @@ class _Ring:
                    tuple(map(tuple, (prv - poly).tolist())), tuple(map(tuple, (nxt - poly).tolist())), (cx, cy))
 
 
-@lru_cache(maxsize=65536)
+@memo(65536)
 def _hull_ring(obstacle, margin: float) -> _Ring:
     return _Ring.of(hull(obstacle, margin))
 
