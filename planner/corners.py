@@ -189,7 +189,7 @@ class _Fillet:
             if k % 2 == 0:  # line from B of vertex k/2 (or the start) to A of vertex k/2 + 1
                 i = k // 2
                 ax, ay = P[0] if i == 0 else V[i][7:9]
-                bx, by = P[-1] if i + 1 == n - 1 else V[i + 1][5:7]
+                bx, by = P[-1] if i + 1 >= n - 1 else V[i + 1][5:7]  # (>=: a single ground point, a vertical path)
                 span = knots[k + 1] - knots[k]
                 rows.append([knots[k], ax, ay, bx - ax, by - ay, span if span > 1e-12 else math.inf, 0.0, 1.0])
             else:  # arc at vertex (k + 1) // 2

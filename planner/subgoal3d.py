@@ -173,18 +173,20 @@ def candidates_extruded(obstacle, s: Array, f: Array, margin: float) -> list[Det
     sf, ff = tuple(s.tolist()), tuple(f.tolist())
     key = id(obstacle)
     found: list[tuple[list, tuple]] = []
-    for view in (sf, ff):
-        idx = _silhouette(core, view[0], view[1])
-        if idx:
-            for i in idx:
-                x, y = pts[i]
-                found.append(([_best_on((x, y, zlo), (x, y, zhi), sf, ff)], ((key, "vertical", i),)))
-            break
+    views = [_silhouette(core, view[0], view[1]) for view in (sf, ff)]
+    for i in views[0] or views[1]:  # S (or else F) sees the silhouette
+        x, y = pts[i]
+        found.append(([_best_on((x, y, zlo), (x, y, zhi), sf, ff)], ((key, "vertical", i),)))
+    if not (views[0] or views[1]):  # both over or under the footprint, a climb through it: out sideways first
+        for i, (x, y) in enumerate(pts):
+            found.append(([(x, y, sf[2])], ((key, "out", i),)))
     crossing = _crossing(edges, sf[0], sf[1], ff[0], ff[1])
     if crossing is not None:
         n = len(pts)
         (i_in, t_in), (i_out, t_out) = crossing
-        over = ([i_in] if t_in > 1e-9 else []) + ([i_out] if t_out < 1 - 1e-9 and i_out != i_in else [])
+        # The edges where the ground track enters (unless S is over the footprint) and leaves (unless F is);
+        # S standing on the boundary (a sub-goal at a corner) enters there.
+        over = ([i_in] if t_in > -1e-9 else []) + ([i_out] if t_out < 1 + 1e-9 and i_out != i_in else [])
         for z, tag in ((zhi, "top"), (zlo, "bottom")):
             chain, prev = [], sf
             for i in over:
@@ -293,6 +295,7 @@ def paper_extruded(obstacle, s: Array, f: Array, hit_point: Array, margin: float
 # the closed set stays finite while the points themselves are exact.
 
 _TURN = int(round(2 * math.pi / _STEP))
+_X, _Y = np.eye(3)[:2]
 
 
 def _first_vertex(p: Array, r: float, side: int) -> int | None:
@@ -357,6 +360,8 @@ def _round_axis(key: object, axis_xy: Array, r: float, s: Array, f: Array, side:
     """Round a vertical axis at horizontal radius r on one side, z following the ground track from S to F."""
     s2 = s[:2] - axis_xy
     f2 = f[:2] - axis_xy
+    if float(s2 @ s2) <= r * r:
+        return _step_out(key, axis_xy, r, s, f, side)
     wrap = _wrap(s2, f2, r, side)
     if not wrap:
         return None
@@ -367,6 +372,20 @@ def _round_axis(key: object, axis_xy: Array, r: float, s: Array, f: Array, side:
     pts = np.array([[axis_xy[0] + x, axis_xy[1] + y, sz + (fz - sz) * dist[i + 1] / total]
                     for i, (_, x, y) in enumerate(wrap)])
     return Detour(pts, tuple((key, "side", k % _TURN) for k, _, _ in wrap))
+
+
+def _step_out(key: object, axis_xy: Array, r: float, s: Array, f: Array, side: int) -> Detour:
+    """From over or under the disc |x| < r, out sideways at S's height: a quarter turn either side of F's bearing.
+
+    (The way a climb or descent straight through a solid passes it; the search
+    then goes round or over from outside.)
+    """
+    d = f[:2] - axis_xy
+    base = math.atan2(d[1], d[0]) if float(d @ d) > 1e-18 else 0.0
+    k = int(round((base + side * math.pi / 2) / _STEP))
+    radius = r / math.cos(_STEP / 2)
+    x, y = radius * math.cos(k * _STEP), radius * math.sin(k * _STEP)
+    return Detour(np.array([[axis_xy[0] + x, axis_xy[1] + y, float(s[2])]]), ((key, "side", k % _TURN),))
 
 
 def _plane(s: Array, f: Array, c: Array, rho: float, k: Array):
@@ -434,7 +453,8 @@ def candidates_sphere(obstacle: Sphere, s: Array, f: Array, margin: float) -> li
     c = np.asarray(obstacle.center, float)
     rho = (obstacle.radius + margin) * _PAD
     key = id(obstacle)
-    return _distinct([Detour(chain, _cell_keys(key, chain - c)) for _, chain in _ball_detours(s, f, c, rho, _directions(f, c))])
+    detours = _ball_detours(s, f, c, rho, _directions(f, c)) or _ball_detours(s, f, c, rho, [_X, _Y])
+    return _distinct([Detour(chain, _cell_keys(key, chain - c)) for _, chain in detours])
 
 
 def containing_axes(axes, margin: float) -> Array:
@@ -470,7 +490,8 @@ def candidates_ellipsoid(obstacle: Ellipsoid, s: Array, f: Array, margin: float)
     if np.linalg.norm(across) > 1e-9:
         across /= np.linalg.norm(across)
         ks += [across + z, across - z]
-    scored = sorted(_ball_detours(ls, lf, np.zeros(3), 1.0, ks), key=lambda item: item[0])
+    scored = sorted(_ball_detours(ls, lf, np.zeros(3), 1.0, ks) or _ball_detours(ls, lf, np.zeros(3), 1.0, [_X, _Y]),
+                    key=lambda item: item[0])
     key = id(obstacle)
     return _distinct([Detour(obstacle.to_world(chain * axes), _cell_keys(key, chain)) for _, chain in scored])
 

@@ -132,3 +132,29 @@ def test_paper_rule_skips_foot_points_outside_the_world():
     inside = paper_extruded(box, s, f, hit, 1e-6, in_bounds=lambda q: 0.0 <= q[2] <= 10.0)
     assert inside is not None and all(0.0 <= q[2] <= 10.0 for q in inside)
     assert abs(inside[0][1]) > 14.9  # round a vertical edge instead
+
+
+@pytest.mark.parametrize("obstacle", [
+    {"type": "box", "center": [20, 20, 6], "size": [2, 2, 2]},
+    {"type": "prism", "vertices": [[19, 19], [21, 19], [20, 21]], "z": [5, 7]},
+    {"type": "cylinder", "base": [20, 20, 5], "radius": 1, "height": 2},
+    {"type": "cone", "base": [20, 20, 5], "radius": 1, "height": 2},
+    {"type": "sphere", "center": [20, 20, 6], "radius": 1},
+    {"type": "ellipsoid", "center": [20, 20, 6], "axes": [1, 2, 1], "yaw": 10},
+], ids=lambda o: o["type"])
+def test_a_vertical_climb_through_a_solid_goes_round_it(obstacle):
+    from tests.test_corners import analytic_clearance
+
+    scene = _scene([obstacle], [20, 20, 1], [20, 20, 9.5], top=10, clearance=0.2)
+    r = plan(scene)
+    assert r.ok, r.reason
+    assert analytic_clearance(scene.obstacles, np.asarray(r.path)) >= 0.2 - 1e-6
+    assert r.length < 8.5 + 2 * 3.0  # out past the solid's side and back, not a long way round
+
+
+def test_a_vertical_path_with_turning_radii_is_planned_or_refused_cleanly():
+    scene = Scene.from_dict({"format": 1, "dim": 3, "bounds": {"min": [0, 0, 0], "max": [40, 40, 20]},
+                             "start": [1, 1, 1], "goal": [1, 1, 2], "vehicle": {"r1": 3.0},
+                             "obstacles": [{"type": "sphere", "center": [5, 22, 0], "radius": 5}]})
+    r = plan(scene)
+    assert r.ok and np.allclose(r.path, [[1, 1, 1], [1, 1, 2]])
