@@ -47,13 +47,21 @@ _EPS = 1e-9
 def grow_polygon(vertices_ccw: Array, margin: float) -> Array:
     """The convex CCW polygon with every edge moved out by `margin` (mitred corners)."""
     if margin <= 0:
-        return vertices_ccw.copy()
-    v = vertices_ccw
-    e = np.roll(v, -1, axis=0) - v
-    n = np.stack([e[:, 1], -e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]
-    n_prev = np.roll(n, 1, axis=0)  # normal of the edge ending at vertex i
-    k = 1.0 + np.einsum("ij,ij->i", n, n_prev)
-    return v + margin * (n + n_prev) / np.maximum(k, 1e-9)[:, None]
+        return np.array(vertices_ccw, float)
+    v = np.asarray(vertices_ccw, float).tolist()  # plain floats: footprints have a handful of vertices
+    m = len(v)
+    normals = []
+    for i in range(m):
+        (x0, y0), (x1, y1) = v[i], v[(i + 1) % m]
+        ex, ey = x1 - x0, y1 - y0
+        length = math.hypot(ex, ey)
+        normals.append((ey / length, -ex / length))
+    out = []
+    for i in range(m):
+        (nx, ny), (px, py) = normals[i], normals[i - 1]  # the edges leaving and ending at vertex i
+        k = max(1.0 + nx * px + ny * py, 1e-9)
+        out.append((v[i][0] + margin * (nx + px) / k, v[i][1] + margin * (ny + py) / k))
+    return np.array(out)
 
 
 def best_on_segment(a: Array, b: Array, s: Array, f: Array) -> Array:

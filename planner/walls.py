@@ -139,16 +139,24 @@ def _footprints(obstacles, clearance: float, zmin: float, zmax: float) -> list[A
 
 
 def _half_planes(polys: list[Array]) -> tuple[Array, Array]:
+    """Outward unit normals and offsets (n . x <= h inside, shrunk a hair) per footprint, padded to one size."""
     k = max(len(p) for p in polys)
     normals = np.empty((len(polys), k, 2))
     offsets = np.empty((len(polys), k))
     for i, poly in enumerate(polys):
-        e = np.roll(poly, -1, axis=0) - poly
-        n = np.stack([e[:, 1], -e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]
-        h = np.einsum("ij,ij->i", n, poly) - _SHRINK * (1.0 + np.abs(poly).max())
-        pad = k - len(poly)
-        normals[i] = np.vstack([n, np.repeat(n[:1], pad, axis=0)])
-        offsets[i] = np.concatenate([h, np.repeat(h[:1], pad)])
+        pts = poly.tolist()
+        shrink = _SHRINK * (1.0 + float(np.abs(poly).max()))
+        rows = []
+        for j in range(len(pts)):
+            (x0, y0), (x1, y1) = pts[j], pts[(j + 1) % len(pts)]
+            ex, ey = x1 - x0, y1 - y0
+            length = math.hypot(ex, ey)
+            nx, ny = ey / length, -ex / length
+            rows.append((nx, ny, nx * x0 + ny * y0 - shrink))
+        rows += [rows[0]] * (k - len(rows))
+        arr = np.array(rows)
+        normals[i] = arr[:, :2]
+        offsets[i] = arr[:, 2]
     return normals, offsets
 
 
