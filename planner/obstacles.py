@@ -508,7 +508,92 @@ class _Extruded3D(_Base):
                               for nx, ny, nz, h in planes)
         if span is None:
             return None
-        return _refine_entry(self, a, b, margin, *span)
+        p = a + span[0] * (b - a)
+        if margin <= 0.0 or self.distance(p) <= margin * (1.0 + 1e-9) + 1e-12:
+            return span[0]  # entered through a face: the mitred solid's entry is exact
+        return self._rounded_entry((ax, ay, az), (dx, dy, dz), margin, span[0])
+
+    def _rounded_entry(self, a: tuple, d: tuple, m: float, t0: float) -> float | None:
+        """The first entry into the solid grown by m, in closed form, where the mitred bracket entered at t0.
+
+        The grown solid is the union of the solid, a slab of depth m on each
+        face, a cylinder of radius m on each edge and a ball on each corner:
+        its first entry is the least of theirs (a slab counts on its outer
+        face only, the cylinders cover its sides). Each is a plane crossing or
+        a quadratic root, checked against the piece's extent.
+        """
+        ax, ay, az = a
+        dx, dy, dz = d
+        zlo, zhi = self.z_range
+        verts = [(float(x), float(y)) for x, y in self.footprint]
+        n = len(verts)
+        planes = self._half_planes3
+        best = math.inf
+        tol = 1e-9 * (1.0 + m)
+
+        def consider(t: float) -> None:
+            nonlocal best
+            if t0 - 1e-9 <= t < best and t <= 1.0:
+                best = max(t, 0.0)
+
+        def in_footprint(x: float, y: float) -> bool:
+            return all(nx * x + ny * y <= h + tol for nx, ny, h in planes)
+
+        # Face slabs: the offset planes, inside the face's own extent.
+        for i, (nx, ny, h) in enumerate(planes):
+            den = nx * dx + ny * dy
+            if den < 0:
+                t = (h + m - (nx * ax + ny * ay)) / den
+                x, y, z = ax + t * dx, ay + t * dy, az + t * dz
+                (x0, y0), (x1, y1) = verts[i], verts[(i + 1) % n]
+                ex, ey = x1 - x0, y1 - y0
+                u = ((x - x0) * ex + (y - y0) * ey) / (ex * ex + ey * ey)
+                if -tol <= u <= 1 + tol and zlo - tol <= z <= zhi + tol:
+                    consider(t)
+        for zface, sign in ((zhi + m, -1.0), (zlo - m, 1.0)):
+            if dz * sign > 0:
+                t = (zface - az) / dz
+                if in_footprint(ax + t * dx, ay + t * dy):
+                    consider(t)
+        # Vertical edge cylinders, within the heights.
+        qa = dx * dx + dy * dy
+        for vx, vy in verts:
+            if qa > 1e-300:
+                wx, wy = ax - vx, ay - vy
+                qb = wx * dx + wy * dy
+                disc = qb * qb - qa * (wx * wx + wy * wy - m * m)
+                if disc >= 0:
+                    t = (-qb - math.sqrt(disc)) / qa
+                    if zlo - tol <= az + t * dz <= zhi + tol:
+                        consider(t)
+            # Corner balls, top and bottom.
+            for vz in (zlo, zhi):
+                wx, wy, wz = ax - vx, ay - vy, az - vz
+                qa3 = qa + dz * dz
+                qb3 = wx * dx + wy * dy + wz * dz
+                disc = qb3 * qb3 - qa3 * (wx * wx + wy * wy + wz * wz - m * m)
+                if qa3 > 1e-300 and disc >= 0:
+                    consider((-qb3 - math.sqrt(disc)) / qa3)
+        # Horizontal edge cylinders (top and bottom rims), within the edge.
+        for i in range(n):
+            (x0, y0), (x1, y1) = verts[i], verts[(i + 1) % n]
+            ex, ey = x1 - x0, y1 - y0
+            length = math.hypot(ex, ey)
+            ux, uy = ex / length, ey / length
+            du = dx * ux + dy * uy
+            qa2 = dx * dx + dy * dy + dz * dz - du * du
+            if qa2 <= 1e-300:
+                continue
+            for vz in (zlo, zhi):
+                wx, wy, wz = ax - x0, ay - y0, az - vz
+                wu = wx * ux + wy * uy
+                qb2 = wx * dx + wy * dy + wz * dz - wu * du
+                disc = qb2 * qb2 - qa2 * (wx * wx + wy * wy + wz * wz - wu * wu - m * m)
+                if disc >= 0:
+                    t = (-qb2 - math.sqrt(disc)) / qa2
+                    if -tol <= wu + t * du <= length + tol:
+                        consider(t)
+        return best if best < math.inf else None
 
     @property
     def z_range(self) -> tuple[float, float]:  # pragma: no cover - interface

@@ -16,8 +16,8 @@ D comes from a visibility graph: the footprints' vertices (convex, shrunk a
 hair so that paths along their edges stay visible), Dijkstra from G once,
 then per query the vertex v minimising |p v| + D(v) among those p sees.
 Footprints are taken inside the true grown footprint, so h stays a lower
-bound: polygons grown by the clearance with chamfered corners (the chord of
-each rounded corner), cylinders as inscribed polygons.
+bound: polygons grown by a little less than the clearance (so that their
+mitred corners stay inside its rounding), cylinders as inscribed polygons.
 """
 
 from __future__ import annotations
@@ -109,17 +109,20 @@ def _visible(normals: Array, offsets: Array, a: Array, b: Array) -> Array:
     return ~blocked.any(axis=1)
 
 
-def _chamfered(poly: Array, c: float) -> Array:
-    """The convex CCW polygon grown by c with each corner cut by the chord of its rounding."""
+def _grown_inside(poly: Array, c: float) -> Array:
+    """The convex CCW polygon grown by c * cos(phi_max / 2), phi_max its sharpest exterior angle.
+
+    Every mitred corner then lies within c of the polygon: the result is
+    inside the polygon grown by c (rounded corners), with no extra vertices.
+    """
     if c <= 0:
         return poly
     e = np.roll(poly, -1, axis=0) - poly
-    n = np.stack([e[:, 1], -e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]
-    n_prev = np.roll(n, 1, axis=0)
-    out = np.empty((2 * len(poly), 2))
-    out[0::2] = poly + c * n_prev
-    out[1::2] = poly + c * n
-    return out
+    heading = np.arctan2(e[:, 1], e[:, 0])
+    turn = (heading - np.roll(heading, 1)) % (2 * np.pi)  # exterior angle at each vertex
+    from .subgoal3d import grow_polygon
+
+    return grow_polygon(poly, c * float(np.cos(turn.max() / 2)))
 
 
 def _footprints(obstacles, clearance: float, zmin: float, zmax: float) -> list[Array]:
@@ -128,7 +131,7 @@ def _footprints(obstacles, clearance: float, zmin: float, zmax: float) -> list[A
         if isinstance(o, (Box, Prism)):
             zlo, zhi = o.z_range
             if zlo - clearance <= zmin and zhi + clearance >= zmax:
-                out.append(_chamfered(np.asarray(o.footprint, float), clearance))
+                out.append(_grown_inside(np.asarray(o.footprint, float), clearance))
         elif isinstance(o, Cylinder):
             zlo, zhi = o.z_range
             if zlo - clearance <= zmin and zhi + clearance >= zmax:

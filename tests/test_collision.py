@@ -137,3 +137,32 @@ def test_bounds_and_points():
     checks = world.checks
     world.segment_free((1, 1), (1, 9))
     assert world.checks == checks + 1
+
+
+def test_box_and_prism_entries_are_exact_on_rounded_edges_and_corners():
+    """The closed-form entry into a box or prism grown by a margin: the distance there is the margin,
+    and no earlier point of the segment comes closer (dense signed distances, not fcl)."""
+    from planner.obstacles import Box, Prism
+
+    rng = np.random.default_rng(2)
+    hits = 0
+    for _ in range(3000):
+        if rng.random() < 0.5:
+            o = Box(tuple(rng.uniform(-1, 1, 3)), tuple(rng.uniform(0.5, 3, 3)), float(rng.uniform(0, 90)))
+        else:
+            r = rng.uniform(1, 3)
+            o = Prism(((0.0, 0.0), (r, 0.3 * r), (0.2 * r, r)), (float(rng.uniform(-1, 0)), float(rng.uniform(0.5, 2))))
+        m = float(rng.choice([0.1, 0.5, 1.0]))
+        a, b = rng.uniform(-5, 5, 3), rng.uniform(-5, 5, 3)
+        if o.signed_distance(a[None])[0] <= m:
+            continue
+        t = o.segment_entry(a, b, m)
+        ts = np.linspace(0, 1, 2001)
+        dist = o.signed_distance(a[None] + ts[:, None] * (b - a)[None])
+        if t is None:
+            assert dist.min() >= m - 1e-6
+            continue
+        hits += 1
+        assert abs(o.signed_distance((a + t * (b - a))[None])[0] - m) < 1e-9
+        assert np.all(dist[ts < t - 1e-9] >= m - 1e-7)
+    assert hits > 300
