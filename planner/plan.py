@@ -17,6 +17,7 @@ Sec. 2.1 with the rules of Sec. 3). Baselines register themselves with
 from __future__ import annotations
 
 import importlib
+import math
 import time
 from typing import Callable
 
@@ -111,15 +112,32 @@ def _replan_wider(scene: Scene, widen: float) -> np.ndarray | None:
     if not (wide.point_free(scene.start) and wide.point_free(scene.goal)):
         return None
     found = subgoal_search(wide, scene.start_point, scene.goal_point, subgoal_rules.candidates,
-                           margin_for(scene) + widen, lower_bound=_lower_bound(scene, scene.vehicle.clearance + widen))
+                           margin_for(scene) + widen, lower_bound=_lower_bound(scene, scene.vehicle.clearance + widen),
+                           bound_after=WALL_BOUND_AFTER)
     return None if found.path is None else shortcut(wide, found.path)
 
 
+WALL_BOUND_AFTER = 24  # expansions the straight line gets before the wall bound is built
+
+
+class _LazyWallBound:
+    """The search's distance-to-goal bound round the full-height walls (`planner.walls`), built on first use."""
+
+    def __init__(self, scene: Scene, clearance: float):
+        self.scene, self.clearance, self.bound, self.built = scene, clearance, None, False
+
+    def __call__(self, p) -> float:
+        if not self.built:
+            self.built = True
+            self.bound = wall_bound(self.scene.obstacles, self.clearance, self.scene.bounds, self.scene.goal_point)
+        if self.bound is None:
+            return math.dist(tuple(p), tuple(self.scene.goal_point))
+        return self.bound(p)
+
+
 def _lower_bound(scene: Scene, clearance: float):
-    """The search's distance-to-goal bound: round the full-height walls in 3D (`planner.walls`), else None."""
-    if scene.dim != 3:
-        return None
-    return wall_bound(scene.obstacles, clearance, scene.bounds, scene.goal_point)
+    """The search's lower bound in 3D (none in 2D): see `_LazyWallBound` and `subgoal_search(bound_after=...)`."""
+    return _LazyWallBound(scene, clearance) if scene.dim == 3 else None
 
 
 def plan_subgoal(scene: Scene, max_expansions: int = 20000, time_limit_s: float = 5.0,
@@ -132,7 +150,7 @@ def plan_subgoal(scene: Scene, max_expansions: int = 20000, time_limit_s: float 
         return failed
     found = subgoal_search(world, scene.start_point, scene.goal_point, subgoal_rules.candidates,
                            margin_for(scene), max_expansions=max_expansions, time_limit_s=time_limit_s,
-                           lower_bound=_lower_bound(scene, scene.vehicle.clearance))
+                           lower_bound=_lower_bound(scene, scene.vehicle.clearance), bound_after=WALL_BOUND_AFTER)
     if found.path is None:
         return PlanResult.failure(Status.UNREACHABLE, found.reason, "subgoal", time.perf_counter() - t0,
                                   stats=PlanStats(world.checks, found.expansions))

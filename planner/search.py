@@ -85,7 +85,7 @@ def _steps(alt) -> list[Step]:
 
 def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
                    max_expansions: int = 20000, time_limit_s: float = 5.0,
-                   lower_bound: Callable[[Array], float] | None = None) -> SearchResult:
+                   lower_bound: Callable[[Array], float] | None = None, bound_after: int = 0) -> SearchResult:
     """Shortest sequence of sub-goals from start to goal found best-first.
 
     `world` is a `CollisionWorld` (first_hit, in_bounds, obstacles; a
@@ -97,7 +97,11 @@ def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
     length from p to the goal better informed than the straight line (e.g.
     `planner.walls`); it is costly, so an entry is ranked by the straight
     line when pushed and re-ranked by the bound at its first point when it
-    comes to the top (lazy evaluation keeps the best-first order).
+    comes to the top (lazy evaluation keeps the best-first order). The bound
+    is first asked once `bound_after` expansions have not found the goal
+    (any consistent bound at least the straight line may join mid-search:
+    the entries expanded before were ranked by a lower, still valid one), so
+    a search the straight line guides well never pays for building it.
 
     A popped entry's chain is walked up to its first closed key; the
     segments of that walk are checked together (`first_hit_chain`: one
@@ -141,7 +145,7 @@ def subgoal_search(world, start, goal, candidates: CandidatesFn, margin: float,
     push(0, to_goal)
     while heap:
         rank, _, node, chain, ranked = heapq.heappop(heap)
-        if not ranked:
+        if not ranked and expansions >= bound_after:
             first = chain[0][0]
             better = g[node] + dist(points[node], first) + lower_bound(np.array(first))
             if better > rank + 1e-9:
