@@ -73,9 +73,21 @@ def _hull_from_support(normals: Array, h: Array) -> Array:
     return np.column_stack([x, y])
 
 
+@memo(64)
+def _unit_circle_hull(curve_normals: int) -> Array:
+    """Vertices of the unit circle's circumscribed polygon for `curve_normals` support lines from angle 0."""
+    ang = 2 * math.pi * np.arange(curve_normals) / curve_normals
+    normals = np.column_stack([np.cos(ang), np.sin(ang)])
+    return _hull_from_support(normals, np.ones(curve_normals))
+
+
 @memo(65536)
 def _hull_cached(obstacle, margin: float, curve_normals: int, split_corners: bool) -> Array:
-    if isinstance(obstacle, (Circle, Ellipse)):
+    if isinstance(obstacle, Circle):  # the unit hull scaled and moved: the same vertices, without the solve
+        hull = _unit_circle_hull(curve_normals) * (obstacle.radius + margin) + np.asarray(obstacle.center, float)
+        hull.setflags(write=False)
+        return hull
+    if isinstance(obstacle, Ellipse):
         ang = 2 * math.pi * np.arange(curve_normals) / curve_normals
         normals = np.column_stack([np.cos(ang), np.sin(ang)])
     else:
