@@ -117,7 +117,7 @@ def _replan_wider(scene: Scene, widen: float) -> np.ndarray | None:
     return None if found.path is None else shortcut(wide, found.path)
 
 
-WALL_BOUND_AFTER = 24  # expansions the straight line gets before the wall bound is built
+WALL_BOUND_AFTER = 10  # expansions the straight line gets before the wall bound is built
 
 
 class _LazyWallBound:

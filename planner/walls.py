@@ -22,8 +22,9 @@ mitred corners stay inside its rounding), cylinders as inscribed polygons.
 
 from __future__ import annotations
 
+import heapq
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -44,23 +45,31 @@ class WallBound:
     polygons: tuple  # per footprint: (xmin, ymin, xmax, ymax, ((nx, ny, h), ...)), plain floats
     vertices: Array  # (V, 2)
     to_goal: Array  # (V,) D(v), inf where the goal cannot be reached
+    reachable: tuple = ()  # (x, y, D(v)) of the vertices with a finite D, plain floats
+
+    _known: dict = field(default_factory=dict, compare=False, repr=False)  # D by ground point
 
     def __call__(self, p) -> float:
         dz = float(p[2]) - float(self.goal[2])
         return math.sqrt(self.distance_2d(p) ** 2 + dz * dz)
 
     def distance_2d(self, p) -> float:
-        px, py = float(p[0]), float(p[1])
+        """D(p); remembered per ground point (an edge's sub-goals at any height share it)."""
+        key = (float(p[0]), float(p[1]))
+        d = self._known.get(key)
+        if d is None:
+            d = self._known[key] = self._distance_2d(*key)
+        return d
+
+    def _distance_2d(self, px: float, py: float) -> float:
         gx, gy = float(self.goal[0]), float(self.goal[1])
         if self.sees(px, py, gx, gy):
             return math.hypot(gx - px, gy - py)
-        via = np.hypot(self.vertices[:, 0] - px, self.vertices[:, 1] - py) + self.to_goal
-        for v in np.argsort(via).tolist():
-            if not via[v] < math.inf:
-                break
-            if self.sees(px, py, float(self.vertices[v, 0]), float(self.vertices[v, 1])):
-                return float(via[v])
-        return math.hypot(gx - px, gy - py)  # p inside a footprint (or walled in): the straight line still bounds
+        hypot = math.hypot
+        for via, vx, vy in sorted((hypot(vx - px, vy - py) + dv, vx, vy) for vx, vy, dv in self.reachable):
+            if self.sees(px, py, vx, vy):
+                return via
+        return hypot(gx - px, gy - py)  # p inside a footprint (or walled in): the straight line still bounds
 
     def sees(self, ax: float, ay: float, bx: float, by: float) -> bool:
         """The segment a-b crosses no footprint's interior (one segment, in plain floats)."""
@@ -171,7 +180,7 @@ class _Graph:
     offsets: Array
     polygons: tuple
     vertices: Array  # (V, 2)
-    weights: Array  # (V, V) lengths of the visible pairs, inf elsewhere
+    neighbours: tuple  # per vertex, ((other vertex, length), ...) of the pairs that see each other
 
 
 @memo(64)
@@ -197,11 +206,12 @@ def _graph(obstacles: tuple, clearance: float, lo: tuple, hi: tuple) -> _Graph |
                      for i, p in enumerate(polys))
     ii, jj = np.triu_indices(n, 1)
     vis = _visible(normals, offsets, verts[ii], verts[jj])
-    w = np.full((n, n), np.inf)
     lengths = np.hypot(*(verts[ii] - verts[jj]).T)
-    w[ii[vis], jj[vis]] = lengths[vis]
-    w[jj[vis], ii[vis]] = lengths[vis]
-    return _Graph(normals, offsets, polygons, verts, w)
+    neighbours: list[list] = [[] for _ in range(n)]
+    for i, j, length in zip(ii[vis].tolist(), jj[vis].tolist(), lengths[vis].tolist()):
+        neighbours[i].append((j, length))
+        neighbours[j].append((i, length))
+    return _Graph(normals, offsets, polygons, verts, tuple(map(tuple, neighbours)))
 
 
 def wall_bound(obstacles, clearance: float, bounds, goal) -> WallBound | None:
@@ -219,13 +229,20 @@ def wall_bound(obstacles, clearance: float, bounds, goal) -> WallBound | None:
     verts = graph.vertices
     n = len(verts)
     g_vis = _visible(graph.normals, graph.offsets, verts, np.repeat(goal[None, :2], n, axis=0))
-    dist = np.where(g_vis, np.hypot(*(verts - goal[:2]).T), np.inf)
-    done = np.zeros(n, bool)
-    for _ in range(n):  # dense Dijkstra from the goal
-        cand = np.where(done, np.inf, dist)
-        u = int(np.argmin(cand))
-        if not math.isfinite(cand[u]):
-            break
+    dist = np.where(g_vis, np.hypot(*(verts - goal[:2]).T), np.inf).tolist()
+    # Dijkstra from the goal on the dense graph (plain floats: a few dozen vertices).
+    heap = [(d, i) for i, d in enumerate(dist) if d < math.inf]
+    heapq.heapify(heap)
+    done = [False] * n
+    while heap:
+        d, u = heapq.heappop(heap)
+        if done[u]:
+            continue
         done[u] = True
-        np.minimum(dist, dist[u] + graph.weights[u], out=dist)
-    return WallBound(goal, graph.polygons, verts, dist)
+        for v, w in graph.neighbours[u]:
+            if d + w < dist[v]:
+                dist[v] = d + w
+                heapq.heappush(heap, (dist[v], v))
+    dist = np.array(dist)
+    reachable = tuple((x, y, d) for (x, y), d in zip(verts.tolist(), dist.tolist()) if d < math.inf)
+    return WallBound(goal, graph.polygons, verts, dist, reachable)
