@@ -492,6 +492,13 @@ def candidates_ellipsoid(obstacle: Ellipsoid, s: Array, f: Array, margin: float)
     axes = containing_axes(obstacle.axes, margin) * _PAD
     ls = obstacle.to_local(s[None, :])[0] / axes
     lf = obstacle.to_local(f[None, :])[0] / axes
+    key = id(obstacle)
+    r = float(np.linalg.norm(ls))
+    if r <= 1.0:
+        # S is outside the grown solid but inside the (larger) containing ellipsoid: first straight out,
+        # along the ray from the centre through S (beyond S it only gets farther from the convex solid).
+        out = ls / r * (1.0 + 1e-6)
+        return [Detour(obstacle.to_world((out * axes)[None, :]), _cell_keys((key, "out"), out[None, :]))]
     z = np.array([0.0, 0.0, 1.0])
     ks = _directions(lf, np.zeros(3))
     across = np.cross(z, -lf)
@@ -500,7 +507,6 @@ def candidates_ellipsoid(obstacle: Ellipsoid, s: Array, f: Array, margin: float)
         ks += [across + z, across - z]
     scored = sorted(_ball_detours(ls, lf, np.zeros(3), 1.0, ks) or _ball_detours(ls, lf, np.zeros(3), 1.0, [_X, _Y]),
                     key=lambda item: item[0])
-    key = id(obstacle)
     return _distinct([Detour(obstacle.to_world(chain * axes), _cell_keys(key, chain)) for _, chain in scored])
 
 

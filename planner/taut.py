@@ -412,14 +412,29 @@ def _sweep(elements: list, sweeps: int, rel_tol: float) -> int:
 
 
 def _first_blocked(world, elements: list, clearance: float):
-    """(element index the blocked segment leaves from, its ends, the Hit) of the first blocked segment, or None."""
+    """(element index the blocked segment leaves from, the one it reaches, its ends, the Hit), or None when free.
+
+    The exact entries of the collision world (`first_hit_chain`, one pass for
+    the whole polyline) rather than fcl, which certifies the final path; a
+    point outside the bounds blocks the segment reaching it (Hit None).
+    """
     owner = [k for k, e in enumerate(elements) for _ in e.points]
     pts = _flatten(elements)
-    for i in range(len(pts) - 1):
-        if not world.segment_free(pts[i], pts[i + 1], clearance):
-            hit = world.first_hit(np.asarray(pts[i]), np.asarray(pts[i + 1]), clearance)
-            return owner[i], owner[i + 1], pts[i], pts[i + 1], hit
-    return None
+    for i, p in enumerate(pts):
+        if not world.in_bounds(p):
+            j = max(i - 1, 0)
+            return owner[j], owner[min(j + 1, len(pts) - 1)], pts[j], pts[min(j + 1, len(pts) - 1)], None
+    found = world.first_hit_chain(pts, clearance) if hasattr(world, "first_hit_chain") else None
+    if found is None:
+        return None
+    i, hit = found
+    return owner[i], owner[i + 1], pts[i], pts[i + 1], hit
+
+
+def _free(world, pts: list, clearance: float) -> bool:
+    if not all(world.in_bounds(p) for p in pts):
+        return False
+    return world.first_hit_chain(pts, clearance) is None
 
 
 def _repair(world, elements: list, margin: float, clearance: float, sweeps: int, rel_tol: float,
@@ -488,11 +503,11 @@ def pull_taut(world, path: Array, keys: list, margin: float, sweeps: int = 40,
             c = next(e.points[0] for e in elements[k + 1:] if e.points)
             # An edge point is only worth a trial when its neighbours see each other; a lone point
             # may sit between two wraps that will see each other once pulled again.
-            if isinstance(elements[k], _Fixed) or world.segment_free(a, c, clearance):
+            if isinstance(elements[k], _Fixed) or _free(world, [a, c], clearance):
                 trial = [copy.copy(e) for e in elements[:k] + elements[k + 1:]]
                 _sweep(trial, sweeps, rel_tol)
                 pts = _flatten(trial)
-                if _length(pts) < length and world.path_free(pts, clearance):
+                if _length(pts) < length and _free(world, pts, clearance):
                     elements, best, length = trial, np.array(pts), _length(pts)
                     continue
         k += 1

@@ -158,3 +158,21 @@ def test_a_vertical_path_with_turning_radii_is_planned_or_refused_cleanly():
                              "obstacles": [{"type": "sphere", "center": [5, 22, 0], "radius": 5}]})
     r = plan(scene)
     assert r.ok and np.allclose(r.path, [[1, 1, 1], [1, 1, 2]])
+
+
+def test_a_start_inside_the_containing_ellipsoid_steps_out_first():
+    # A flat ellipsoid and a wide clearance: the containing ellipsoid reaches past points that keep the
+    # clearance, so the way round begins by moving straight away from the centre.
+    from planner.obstacles import Ellipsoid
+    from planner.subgoal3d import candidates_ellipsoid, containing_axes
+
+    e = Ellipsoid((10.0, 10.0, 10.0), (6.0, 5.0, 1.3), 40.0)
+    s, f = np.array([10.0, 10.0, 12.9]), np.array([40.0, 20.0, 5.0])
+    margin = 1.5
+    assert e.signed_distance(s[None])[0] > margin
+    assert np.linalg.norm(e.to_local(s[None])[0] / containing_axes(e.axes, margin)) < 1.0
+    (out,) = candidates_ellipsoid(e, s, f, margin)
+    seg = s + np.linspace(0, 1, 200)[:, None] * (out.points[0] - s)
+    assert e.signed_distance(seg).min() >= margin
+    r = plan(_scene([e.to_dict()], s.tolist(), f.tolist(), top=20, clearance=margin))
+    assert r.ok, r.reason
