@@ -411,33 +411,56 @@ def _sweep(elements: list, sweeps: int, rel_tol: float) -> int:
     return sweeps
 
 
-def _first_blocked(world, elements: list, clearance: float):
-    """(element index the blocked segment leaves from, the one it reaches, its ends, the Hit), or None when free.
+class _Checker:
+    """Segment checks for the trials, by the collision world's exact entries, each segment asked once.
 
-    The exact entries of the collision world (`first_hit_chain`, one pass for
-    the whole polyline) rather than fcl, which certifies the final path; a
-    point outside the bounds blocks the segment reaching it (Hit None).
+    Exact entries (`first_hit_chain` / `first_hits`) rather than fcl, which
+    certifies the final path; points outside the bounds block. Trials re-pull
+    the whole string, but elements away from the change come back to the
+    same points, so segments already found free are not asked again.
     """
+
+    def __init__(self, world, clearance: float):
+        self.world, self.clearance = world, clearance
+        self.known_free: set = set()
+
+    def first_blocked(self, pts: list) -> tuple[int, object] | None:
+        """(i, hit) of the first blocked segment pts[i] -> pts[i + 1] (hit None: out of bounds), or None."""
+        world = self.world
+        for i, p in enumerate(pts):
+            if not world.in_bounds(p):
+                return max(i - 1, 0), None
+        todo = [i for i in range(len(pts) - 1) if (pts[i], pts[i + 1]) not in self.known_free]
+        if not todo:
+            return None
+        if len(todo) == len(pts) - 1:
+            found = world.first_hit_chain(pts, self.clearance)
+            hits = [None] * len(todo) if found is None else [None] * found[0] + [found[1]]
+        else:
+            hits = world.first_hits([pts[i] for i in todo], [pts[i + 1] for i in todo], self.clearance)
+        for i, hit in zip(todo, hits):
+            if hit is not None:
+                return i, hit
+            self.known_free.add((pts[i], pts[i + 1]))
+        return None
+
+    def free(self, pts: list) -> bool:
+        return self.first_blocked(pts) is None
+
+
+def _first_blocked(check: _Checker, elements: list):
+    """(element index the blocked segment leaves from, the one it reaches, its ends, the Hit), or None when free."""
     owner = [k for k, e in enumerate(elements) for _ in e.points]
     pts = _flatten(elements)
-    for i, p in enumerate(pts):
-        if not world.in_bounds(p):
-            j = max(i - 1, 0)
-            return owner[j], owner[min(j + 1, len(pts) - 1)], pts[j], pts[min(j + 1, len(pts) - 1)], None
-    found = world.first_hit_chain(pts, clearance) if hasattr(world, "first_hit_chain") else None
+    found = check.first_blocked(pts)
     if found is None:
         return None
     i, hit = found
-    return owner[i], owner[i + 1], pts[i], pts[i + 1], hit
+    j = min(i + 1, len(pts) - 1)
+    return owner[i], owner[j], pts[i], pts[j], hit
 
 
-def _free(world, pts: list, clearance: float) -> bool:
-    if not all(world.in_bounds(p) for p in pts):
-        return False
-    return world.first_hit_chain(pts, clearance) is None
-
-
-def _repair(world, elements: list, margin: float, clearance: float, sweeps: int, rel_tol: float,
+def _repair(world, check: _Checker, elements: list, margin: float, sweeps: int, rel_tol: float,
             rounds: int = 4) -> list | None:
     """Elements whose taut path is free: where a segment runs into another obstacle, its way round is inserted.
 
@@ -450,12 +473,12 @@ def _repair(world, elements: list, margin: float, clearance: float, sweeps: int,
     from . import subgoal_rules
 
     for _ in range(rounds):
-        blocked = _first_blocked(world, elements, clearance)
+        blocked = _first_blocked(check, elements)
         if blocked is None:
             return elements
         k_from, k_to, a, b, hit = blocked
         if k_from == k_to or hit is None:
-            return None  # inside one wrap, or fcl and the exact test disagree at the clearance: give up
+            return None  # inside one wrap, or a point out of the bounds: give up
         obstacle = world.obstacles[hit.index]
         best, best_len = None, math.inf
         for detour in subgoal_rules.candidates(obstacle, np.asarray(a), np.asarray(b), margin):
@@ -466,13 +489,13 @@ def _repair(world, elements: list, margin: float, clearance: float, sweeps: int,
             trial = [copy.copy(e) for e in elements[:k_from + 1]] + inserted + [copy.copy(e) for e in elements[k_to:]]
             _sweep(trial, sweeps, rel_tol)
             length = _length(_flatten(trial))
-            if length < best_len and _first_blocked(world, trial, clearance) is None:
+            if length < best_len and _first_blocked(check, trial) is None:
                 best, best_len = trial, length
         if best is None:
             # Nothing free in one step: take the first alternative and let the next round go on.
             return None
         elements = best
-    return elements if _first_blocked(world, elements, clearance) is None else None
+    return elements if _first_blocked(check, elements) is None else None
 
 
 def pull_taut(world, path: Array, keys: list, margin: float, sweeps: int = 40,
@@ -491,7 +514,8 @@ def pull_taut(world, path: Array, keys: list, margin: float, sweeps: int = 40,
     clearance = world.clearance + 0.5 * max(margin - world.clearance, 0.0)
     elements = _elements(world, path, keys, margin)
     _sweep(elements, sweeps, rel_tol)
-    elements = _repair(world, elements, margin, clearance, sweeps, rel_tol)
+    check = _Checker(world, clearance)
+    elements = _repair(world, check, elements, margin, sweeps, rel_tol)
     if elements is None or _length(_flatten(elements)) > _length([tuple(p) for p in path]):
         return None  # no better than the path given: the caller's checked tightening works from that
     best = np.array(_flatten(elements))
@@ -503,11 +527,11 @@ def pull_taut(world, path: Array, keys: list, margin: float, sweeps: int = 40,
             c = next(e.points[0] for e in elements[k + 1:] if e.points)
             # An edge point is only worth a trial when its neighbours see each other; a lone point
             # may sit between two wraps that will see each other once pulled again.
-            if isinstance(elements[k], _Fixed) or _free(world, [a, c], clearance):
+            if isinstance(elements[k], _Fixed) or check.free([a, c]):
                 trial = [copy.copy(e) for e in elements[:k] + elements[k + 1:]]
                 _sweep(trial, sweeps, rel_tol)
                 pts = _flatten(trial)
-                if _length(pts) < length and _free(world, pts, clearance):
+                if _length(pts) < length and check.free(pts):
                     elements, best, length = trial, np.array(pts), _length(pts)
                     continue
         k += 1

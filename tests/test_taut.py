@@ -97,7 +97,7 @@ def test_an_obstacle_the_pulled_path_runs_into_is_passed_round():
 
     plain = taut._elements(world, loose, keys, MARGIN)
     taut._sweep(plain, 40, 1e-9)
-    assert taut._first_blocked(world, plain, 0.0) is not None  # pulling alone cuts the post
+    assert taut._first_blocked(taut._Checker(world, 0.0), plain) is not None  # pulling alone cuts the post
     out = pull_taut(world, loose, keys, MARGIN)
     assert out is not None and world.path_free(out)
     assert _clearance([cyl, post], out) >= 0.0
