@@ -78,7 +78,12 @@ def cold_plan(path: Path, method: str):
 
 def run(scene_paths: Sequence[Path], methods: Sequence[str] = DEFAULT_METHODS, repeat: int = 3,
         dims: Sequence[int] | None = None) -> list[BenchRow]:
-    """Plan every scene with every method `repeat` times; one row per (scene, method)."""
+    """Plan every scene with every method `repeat` times; one row per (scene, method).
+
+    The repeats go round the methods in turn (method A, B, C, then A, B, C
+    again), so a slow spell of a shared machine falls on every method alike
+    and the time ratios between them stay fair.
+    """
     rows: list[BenchRow] = []
     optima_cache: dict[Path, dict] = {}
     for path in scene_paths:
@@ -90,12 +95,14 @@ def run(scene_paths: Sequence[Path], methods: Sequence[str] = DEFAULT_METHODS, r
         optima = optima_cache.setdefault(folder, load_optimal_lengths(path))
         optimum = optima.get(name, {}).get("length") if isinstance(optima.get(name), dict) else None
         world = CollisionWorld.from_scene(scene)
+        times: dict[str, list[float]] = {m: [] for m in methods}
+        results: dict[str, object] = {}
+        for _ in range(max(1, repeat)):
+            for method in methods:
+                results[method] = cold_plan(path, method)
+                times[method].append(results[method].time_s * 1e3)
         for method in methods:
-            times = []
-            result = None
-            for _ in range(max(1, repeat)):
-                result = cold_plan(path, method)
-                times.append(result.time_s * 1e3)
+            result = results[method]
             ok = result.status.value == "ok"
             valid = bool(result.path) and world.path_free(result.path) \
                 and tuple(result.path[0]) == tuple(scene.start) and tuple(result.path[-1]) == tuple(scene.goal)
@@ -104,7 +111,7 @@ def run(scene_paths: Sequence[Path], methods: Sequence[str] = DEFAULT_METHODS, r
                 scene=name, dim=scene.dim, obstacles=len(scene.obstacles), method=method,
                 status=result.status.value, length=length, optimum=optimum,
                 ratio=(length / optimum) if (length is not None and optimum) else None,
-                time_ms=statistics.median(times), valid=valid,
+                time_ms=statistics.median(times[method]), valid=valid,
                 checks=result.stats.collision_checks, expansions=result.stats.expansions,
                 reason=result.reason))
     return rows
