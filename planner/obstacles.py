@@ -493,9 +493,9 @@ class _Extruded3D(_Base):
         """First t in [0, 1] where a -> b comes within `margin` of the solid.
 
         Slab clipping against the footprint's half-planes and the heights, all
-        pushed out by `margin` (a mitred solid containing the grown one): exact
-        where the entry is on a face, refined inside the bracket where it is
-        on a rounded edge or corner.
+        pushed out by `margin` (a mitred solid containing the grown one), gives
+        the bracket: exact where it enters through a face; on a rounded edge
+        or corner the entry follows in closed form (`_rounded_entry`).
         """
         a = np.asarray(a, float)
         b = np.asarray(b, float)
@@ -508,10 +508,30 @@ class _Extruded3D(_Base):
                               for nx, ny, nz, h in planes)
         if span is None:
             return None
-        p = a + span[0] * (b - a)
-        if margin <= 0.0 or self.distance(p) <= margin * (1.0 + 1e-9) + 1e-12:
-            return span[0]  # entered through a face: the mitred solid's entry is exact
-        return self._rounded_entry((ax, ay, az), (dx, dy, dz), margin, span[0])
+        t0 = span[0]
+        if margin <= 0.0 or self._distance_at(ax + t0 * dx, ay + t0 * dy, az + t0 * dz) <= margin * (1 + 1e-9) + 1e-12:
+            return t0  # entered through a face (or a already within the margin): the bracket is exact
+        return self._rounded_entry((ax, ay, az), (dx, dy, dz), margin, t0)
+
+    def _distance_at(self, x: float, y: float, z: float) -> float:
+        """`signed_distance` of one point in plain floats (the entry test's hot path)."""
+        planes = self._half_planes3
+        inside = max(nx * x + ny * y - h for nx, ny, h in planes)
+        if inside <= 0.0:
+            d_xy = inside
+        else:
+            verts = self.footprint
+            d_xy = math.inf
+            n = len(verts)
+            for i in range(n):
+                x0, y0 = float(verts[i, 0]), float(verts[i, 1])
+                x1, y1 = float(verts[(i + 1) % n, 0]), float(verts[(i + 1) % n, 1])
+                ex, ey = x1 - x0, y1 - y0
+                u = min(1.0, max(0.0, ((x - x0) * ex + (y - y0) * ey) / (ex * ex + ey * ey)))
+                d_xy = min(d_xy, math.hypot(x - x0 - u * ex, y - y0 - u * ey))
+        zlo, zhi = self.z_range
+        d_z = max(zlo - z, z - zhi)
+        return math.hypot(d_xy, d_z) if d_xy > 0.0 and d_z > 0.0 else max(d_xy, d_z)
 
     def _rounded_entry(self, a: tuple, d: tuple, m: float, t0: float) -> float | None:
         """The first entry into the solid grown by m, in closed form, where the mitred bracket entered at t0.

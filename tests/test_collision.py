@@ -154,9 +154,10 @@ def test_box_and_prism_entries_are_exact_on_rounded_edges_and_corners():
             o = Prism(((0.0, 0.0), (r, 0.3 * r), (0.2 * r, r)), (float(rng.uniform(-1, 0)), float(rng.uniform(0.5, 2))))
         m = float(rng.choice([0.1, 0.5, 1.0]))
         a, b = rng.uniform(-5, 5, 3), rng.uniform(-5, 5, 3)
-        if o.signed_distance(a[None])[0] <= m:
-            continue
         t = o.segment_entry(a, b, m)
+        if o.signed_distance(a[None])[0] <= m:
+            assert t == 0.0  # starting within the margin is entering at once
+            continue
         ts = np.linspace(0, 1, 2001)
         dist = o.signed_distance(a[None] + ts[:, None] * (b - a)[None])
         if t is None:
