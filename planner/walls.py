@@ -150,14 +150,15 @@ def _footprints(obstacles, clearance: float, zmin: float, zmax: float) -> list[A
     return out
 
 
-def _half_planes(polys: list[Array]) -> tuple[Array, Array]:
-    """Outward unit normals and offsets (n . x <= h inside, shrunk a hair) per footprint, padded to one size."""
+def _half_planes(polys: list[Array]) -> tuple[Array, Array, tuple]:
+    """Per footprint: outward unit normals and offsets (n . x <= h inside, shrunk a hair), padded to one size,
+    and the same as plain floats with the footprint's bounding box (`WallBound.polygons`)."""
     k = max(len(p) for p in polys)
-    normals = np.empty((len(polys), k, 2))
-    offsets = np.empty((len(polys), k))
-    for i, poly in enumerate(polys):
+    rows_all, plain = [], []
+    for poly in polys:
         pts = poly.tolist()
-        shrink = _SHRINK * (1.0 + float(np.abs(poly).max()))
+        xs, ys = [x for x, _ in pts], [y for _, y in pts]
+        shrink = _SHRINK * (1.0 + max(max(map(abs, xs)), max(map(abs, ys))))
         rows = []
         for j in range(len(pts)):
             (x0, y0), (x1, y1) = pts[j], pts[(j + 1) % len(pts)]
@@ -165,11 +166,10 @@ def _half_planes(polys: list[Array]) -> tuple[Array, Array]:
             length = math.hypot(ex, ey)
             nx, ny = ey / length, -ex / length
             rows.append((nx, ny, nx * x0 + ny * y0 - shrink))
-        rows += [rows[0]] * (k - len(rows))
-        arr = np.array(rows)
-        normals[i] = arr[:, :2]
-        offsets[i] = arr[:, 2]
-    return normals, offsets
+        plain.append((min(xs), min(ys), max(xs), max(ys), tuple(rows)))
+        rows_all.append(rows + [rows[0]] * (k - len(rows)))
+    arr = np.array(rows_all)
+    return np.ascontiguousarray(arr[:, :, :2]), np.ascontiguousarray(arr[:, :, 2]), tuple(plain)
 
 
 @dataclass(frozen=True)
@@ -188,7 +188,7 @@ def _graph(obstacles: tuple, clearance: float, lo: tuple, hi: tuple) -> _Graph |
     polys = _footprints(obstacles, clearance, lo[2], hi[2])
     if not polys:
         return None
-    normals, offsets = _half_planes(polys)
+    normals, offsets, polygons = _half_planes(polys)
     verts = np.vstack(polys)
     # A vertex inside (or on) another footprint is never where a shortest path bends.
     inside = np.einsum("pkj,vj->vpk", normals, verts) - offsets[None] < 2 * _SHRINK * (1.0 + np.abs(verts).max())
@@ -201,9 +201,6 @@ def _graph(obstacles: tuple, clearance: float, lo: tuple, hi: tuple) -> _Graph |
     if len(verts) > MAX_VERTICES:
         return None
     n = len(verts)
-    polygons = tuple((float(p[:, 0].min()), float(p[:, 1].min()), float(p[:, 0].max()), float(p[:, 1].max()),
-                      tuple((float(a), float(b), float(c)) for (a, b), c in zip(normals[i], offsets[i])))
-                     for i, p in enumerate(polys))
     ii, jj = np.triu_indices(n, 1)
     vis = _visible(normals, offsets, verts[ii], verts[jj])
     lengths = np.hypot(*(verts[ii] - verts[jj]).T)
