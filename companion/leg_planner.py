@@ -74,7 +74,7 @@ def acceptance_radius_m(params: Mapping[str, float]) -> float:
 
 
 def corner_cut_m(acceptance_m: float, r1_m: float) -> float:
-    """The fixed wing's extra clearance: the sagitta of a chord of sqrt(2) A across an arc of radius R1.
+    """The extra clearance for early waypoint switching: the sagitta of a chord of sqrt(2) A across an arc of radius R1.
 
     A^2 / (4 R1) (A / 2 when A >= 2 R1) is how far inside a planned arc a
     vehicle flies that switches waypoints `acceptance_m` early and chords
@@ -108,8 +108,8 @@ def flyby_for(limits: VehicleLimits, params: Mapping[str, float], world: FenceWo
 class LegPlanner:
     """Plans one leg at a time in `world` with the vehicle's turning radii; the `PlanLeg` mission.py calls.
 
-    `extra_clearance_m` widens the clearance for the path (a fixed wing's
-    buffer, `corner_cut_m`); a leg whose ends lie within the widened
+    `extra_clearance_m` widens the clearance for the path (the buffer for
+    early waypoint switching, `corner_cut_m`); a leg whose ends lie within the widened
     clearance, or that cannot be planned with it, is planned with the
     fence's own clearance instead.
     """

@@ -131,7 +131,9 @@ def plan_vehicle(snap: Snapshot, config: ServiceConfig, source: list[MissionItem
         world = fence_to_world(snap.fence, snap.home, snap.params, config.planning.margin_m,
                                circle_sagitta_m=config.planning.circle_sagitta_m)
         limits = vehicle_limits(snap.autopilot, snap.params, config.limits)
-        cut = corner_cut_m(acceptance_radius_m(snap.params), limits.r1_m) if limits.kind.is_fixed_wing else 0.0
+        # Every autopilot counts a waypoint reached its acceptance radius early and cuts the corner:
+        # the path keeps that much more clearance (a fixed wing's is large, a multirotor's a few cm).
+        cut = corner_cut_m(acceptance_radius_m(snap.params), limits.r1_m)
         leg_planner = LegPlanner(world, limits.r1_m, limits.r2_m, config.planning.method, cut)
         flyby = flyby_for(limits, snap.params, world)
         planned = plan_mission(mission, snap.home, leg_planner, flyby.lead if flyby is not None else None)
