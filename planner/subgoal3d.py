@@ -93,7 +93,7 @@ def detour_length(s: Array, points: list[Array], f: Array) -> float:
 
 
 @memo(4096)
-def _extruded_frame(obstacle, margin: float) -> tuple[Array, float, float, Array]:
+def extruded_frame(obstacle, margin: float) -> tuple[Array, float, float, Array]:
     """The grown footprint, heights, and the half-grown footprint silhouettes are taken from (cached)."""
     poly = grow_polygon(obstacle.footprint, margin * _PAD)
     zlo, zhi = obstacle.z_range
@@ -103,8 +103,8 @@ def _extruded_frame(obstacle, margin: float) -> tuple[Array, float, float, Array
 
 @memo(4096)
 def _float_frame(obstacle, margin: float):
-    """`_extruded_frame` as plain float tuples plus edge normals, for the search's hot loop."""
-    poly, zlo, zhi, core = _extruded_frame(obstacle, margin)
+    """`extruded_frame` as plain float tuples plus edge normals, for the search's hot loop."""
+    poly, zlo, zhi, core = extruded_frame(obstacle, margin)
     pts = [(float(x), float(y)) for x, y in poly]
     n = len(pts)
     # Inward-facing test per edge i (v_i -> v_i+1): outward normal (ey, -ex), offset n . v_i.
@@ -152,8 +152,8 @@ def _crossing(edges, ax: float, ay: float, bx: float, by: float):
     return (i_in, t_in), (i_out, t_out)
 
 
-def _best_on(a: tuple, b: tuple, s: tuple, f: tuple) -> tuple[float, float, float]:
-    """`best_on_segment` in plain floats."""
+def best_on_edge(a: tuple, b: tuple, s: tuple, f: tuple) -> tuple[float, float, float]:
+    """`best_on_segment` in plain floats (the search's and the taut string's hot paths)."""
     dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
     L2 = dx * dx + dy * dy + dz * dz
     if L2 < 1e-24:
@@ -184,7 +184,7 @@ def candidates_extruded(obstacle, s: Array, f: Array, margin: float) -> list[Det
     views = [_silhouette(core, view[0], view[1]) for view in (sf, ff)]
     for i in views[0] or views[1]:  # S (or else F) sees the silhouette
         x, y = pts[i]
-        found.append(([_best_on((x, y, zlo), (x, y, zhi), sf, ff)], ((key, "vertical", i),)))
+        found.append(([best_on_edge((x, y, zlo), (x, y, zhi), sf, ff)], ((key, "vertical", i),)))
     if not (views[0] or views[1]):  # both over or under the footprint, a climb through it: out sideways first
         for i, (x, y) in enumerate(pts):
             found.append(([(x, y, sf[2])], ((key, "out", i),)))
@@ -199,7 +199,7 @@ def candidates_extruded(obstacle, s: Array, f: Array, margin: float) -> list[Det
             chain, prev = [], sf
             for i in over:
                 (x0, y0), (x1, y1) = pts[i], pts[(i + 1) % n]
-                prev = _best_on((x0, y0, z), (x1, y1, z), prev, ff)
+                prev = best_on_edge((x0, y0, z), (x1, y1, z), prev, ff)
                 chain.append(prev)
             if chain:
                 found.append((chain, tuple((key, tag, i) for i in over)))
@@ -268,7 +268,7 @@ def paper_extruded(obstacle, s: Array, f: Array, hit_point: Array, margin: float
     `in_bounds`, foot points outside the world (a top edge above the
     ceiling) are not candidates: the nearest one inside is taken.
     """
-    poly, zlo, zhi, _ = _extruded_frame(obstacle, margin)
+    poly, zlo, zhi, _ = extruded_frame(obstacle, margin)
     normals, offsets, edges = _faces(poly, zlo, zhi)
     chain: list[Array] = []
     cur = np.asarray(s, float)
@@ -321,7 +321,7 @@ def _first_vertex(p: Array, r: float, side: int) -> int | None:
     return side * math.floor(t / _STEP + 0.5 + 1e-6)
 
 
-def _clear_2d(ax: float, ay: float, bx: float, by: float, r: float) -> bool:
+def clears_circle(ax: float, ay: float, bx: float, by: float, r: float) -> bool:
     """Segment a-b stays outside the circle |x| < r (centre at the origin)."""
     dx, dy = bx - ax, by - ay
     dd = dx * dx + dy * dy
@@ -350,13 +350,13 @@ def _wrap(s2: Array, f2: Array, r: float, side: int) -> list[tuple[int, float, f
     for _ in range(steps):
         x, y = radius * math.cos(k * _STEP), radius * math.sin(k * _STEP)
         out.append((k, x, y))
-        if _clear_2d(x, y, fx, fy, r):
+        if clears_circle(x, y, fx, fy, r):
             return out
         k += side
     return out if steps < _TURN else None
 
 
-def _polyline_lengths(pts: list[tuple[float, float]]) -> list[float]:
+def cumulative_lengths(pts: list[tuple[float, float]]) -> list[float]:
     """Cumulative length along a 2D polyline, starting at 0."""
     out = [0.0]
     for (ax, ay), (bx, by) in zip(pts, pts[1:]):
@@ -374,7 +374,7 @@ def _round_axis(key: object, axis_xy: Array, r: float, s: Array, f: Array, side:
     if not wrap:
         return None
     ground = [(float(s2[0]), float(s2[1]))] + [(x, y) for _, x, y in wrap] + [(float(f2[0]), float(f2[1]))]
-    dist = _polyline_lengths(ground)
+    dist = cumulative_lengths(ground)
     total = max(dist[-1], 1e-12)
     sz, fz = float(s[2]), float(f[2])
     pts = np.array([[axis_xy[0] + x, axis_xy[1] + y, sz + (fz - sz) * dist[i + 1] / total]
@@ -432,7 +432,7 @@ def _ball_detours(s: Array, f: Array, c: Array, rho: float, ks: list[Array]) -> 
             ground = [(float(s2[0]), float(s2[1]))] + [(x, y) for _, x, y in wrap] + [(float(f2[0]), 0.0)]
             xy = np.array([(x, y) for _, x, y in wrap])
             chain = o[None, :] + xy[:, :1] * e1[None, :] + xy[:, 1:] * e2[None, :]
-            out.append((_polyline_lengths(ground)[-1], chain))
+            out.append((cumulative_lengths(ground)[-1], chain))
     return out
 
 
@@ -598,7 +598,7 @@ for _cls, _fn in ((Sphere, candidates_sphere), (Ellipsoid, candidates_ellipsoid)
 def edge_lines(obstacles, margin: float, tol: float | None = None):
     """`lines_for(v)` for `planner.tighten`: the grown edges of boxes and prisms that v lies on.
 
-    The edges are those the sub-goals are placed on (`_extruded_frame`): the
+    The edges are those the sub-goals are placed on (`extruded_frame`): the
     verticals, the top and the bottom edges of the footprint grown by
     `margin` with mitred corners. A vertex within `tol` of an edge may slide
     along it (Theorem 4.1's optimum with its final neighbours).
@@ -607,7 +607,7 @@ def edge_lines(obstacles, margin: float, tol: float | None = None):
     for o in obstacles:
         if not isinstance(o, (Box, Prism)):
             continue
-        poly, zlo, zhi, _ = _extruded_frame(o, margin)
+        poly, zlo, zhi, _ = extruded_frame(o, margin)
         n = len(poly)
         for i in range(n):
             j = (i + 1) % n

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .obstacles import Box, Cone, Cylinder, Prism, Sphere
+from .subgoal3d import extruded_frame, best_on_edge, clears_circle, cumulative_lengths
 
 Array = np.ndarray
 Point = tuple[float, float, float]
@@ -50,7 +51,7 @@ class _Edge:
     points: list[Point]
 
     def update(self, a: Point, c: Point) -> None:
-        self.points = [_best_on(self.a0, self.a1, a, c)]
+        self.points = [best_on_edge(self.a0, self.a1, a, c)]
 
 
 @dataclass
@@ -94,7 +95,7 @@ class _AxisWrap:
         xy = _wrap_2d((ax, ay), (cx, cy), r, self.side)
         if xy is None:
             return  # a or c inside the circle: keep the run as it is
-        dist = _cumulative([(ax, ay), *xy, (cx, cy)])
+        dist = cumulative_lengths([(ax, ay), *xy, (cx, cy)])
         total = max(dist[-1], 1e-12)
         ws = [aw + (cw - aw) * d / total for d in dist[1:-1]]
         if self.vertical:
@@ -201,32 +202,6 @@ class _Rim:
             self.points = [at(t)]
 
 
-def _best_on(a0: Point, a1: Point, s: Point, f: Point) -> Point:
-    """The point of segment a0-a1 minimising |s p| + |p f| (unfold about the line, clamp)."""
-    dx, dy, dz = a1[0] - a0[0], a1[1] - a0[1], a1[2] - a0[2]
-    L2 = dx * dx + dy * dy + dz * dz
-    if L2 < 1e-24:
-        return a0
-
-    def foot(p: Point) -> tuple[float, float]:
-        wx, wy, wz = p[0] - a0[0], p[1] - a0[1], p[2] - a0[2]
-        t = (wx * dx + wy * dy + wz * dz) / L2
-        return t, math.sqrt(max(0.0, (wx - t * dx) ** 2 + (wy - t * dy) ** 2 + (wz - t * dz) ** 2))
-
-    ts, ds = foot(s)
-    tf, df = foot(f)
-    t = ts + (tf - ts) * ds / (ds + df) if ds + df > 1e-12 else 0.5 * (ts + tf)
-    t = min(1.0, max(0.0, t))
-    return a0[0] + t * dx, a0[1] + t * dy, a0[2] + t * dz
-
-
-def _cumulative(pts: list[tuple[float, float]]) -> list[float]:
-    out = [0.0]
-    for (ax, ay), (bx, by) in zip(pts, pts[1:]):
-        out.append(out[-1] + math.hypot(bx - ax, by - ay))
-    return out
-
-
 def _wrap_2d(a: tuple[float, float], c: tuple[float, float], r: float, side: int) -> list[tuple[float, float]] | None:
     """Vertices of the shortest way from a round the circle |x| = r on `side` to c.
 
@@ -242,7 +217,7 @@ def _wrap_2d(a: tuple[float, float], c: tuple[float, float], r: float, side: int
         return None
     # cross(c - a, centre - a) > 0: the centre lies left of a -> c.
     left = (c[0] - a[0]) * (-a[1]) - (c[1] - a[1]) * (-a[0])
-    if _clear(a, c, r) and left * side >= 0:
+    if clears_circle(a[0], a[1], c[0], c[1], r) and left * side >= 0:
         return []
     alpha_a = math.atan2(a[1], a[0]) + side * math.acos(min(1.0, r / da))
     alpha_c = math.atan2(c[1], c[0]) - side * math.acos(min(1.0, r / dc))
@@ -255,14 +230,6 @@ def _wrap_2d(a: tuple[float, float], c: tuple[float, float], r: float, side: int
     radius = r / math.cos(step / 2)
     return [(radius * math.cos(alpha_a + side * (j + 0.5) * step), radius * math.sin(alpha_a + side * (j + 0.5) * step))
             for j in range(n)]
-
-
-def _clear(a: tuple[float, float], b: tuple[float, float], r: float) -> bool:
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    dd = dx * dx + dy * dy
-    t = 0.0 if dd < 1e-18 else min(1.0, max(0.0, -(a[0] * dx + a[1] * dy) / dd))
-    x, y = a[0] + t * dx, a[1] + t * dy
-    return x * x + y * y >= r * r
 
 
 # ---------------------------------------------------------------- building the elements
@@ -346,9 +313,7 @@ def _edge_element(obstacle, margin: float, kind: str, index: int, lo, hi, prev: 
 
 
 def _edge_of(obstacle, margin: float, kind: str, index: int, lo, hi) -> tuple[Point, Point]:
-    from .subgoal3d import _extruded_frame
-
-    poly, zlo, zhi, _ = _extruded_frame(obstacle, margin)
+    poly, zlo, zhi, _ = extruded_frame(obstacle, margin)
     if lo is not None:
         zlo, zhi = max(zlo, float(lo[2])), min(zhi, float(hi[2]))
     x0, y0 = (float(v) for v in poly[index])

@@ -49,9 +49,9 @@ def test_an_edge_vertex_slides_to_theorem_41s_optimum():
     s, f = np.array([10.0, 19.0, 2.0]), np.array([30.0, 19.0, 9.0])
     corner = 1  # footprint vertex (22, 18) grown
     world = _world([box])
-    from planner.subgoal3d import _extruded_frame
+    from planner.subgoal3d import extruded_frame
 
-    poly = _extruded_frame(box, MARGIN)[0]
+    poly = extruded_frame(box, MARGIN)[0]
     sw, se = poly[0], poly[corner]  # the two corners of the south face, sub-goals at wrong heights
     path = np.array([s, [*sw, 0.5], [*se, 8.5], f])
     out = pull_taut(world, path, [None, (id(box), "vertical", 0), (id(box), "vertical", corner), None], MARGIN)
@@ -66,9 +66,9 @@ def test_rounded_edges_under_a_clearance_are_shorter_than_the_mitre_and_keep_it(
     box = Box((20.0, 20.0, 5.0), (4.0, 4.0, 30.0))
     clearance = 1.0
     margin = clearance + MARGIN
-    from planner.subgoal3d import _extruded_frame
+    from planner.subgoal3d import extruded_frame
 
-    poly = _extruded_frame(box, margin)[0]  # mitred corners, at clearance * sqrt(2) from the box's
+    poly = extruded_frame(box, margin)[0]  # mitred corners, at clearance * sqrt(2) from the box's
     s, f = np.array([10.0, 19.0, 2.0]), np.array([30.0, 19.0, 2.0])
     path = np.array([s, [*poly[0], 2.0], [*poly[1], 2.0], f])
     keys = [None, (id(box), "vertical", 0), (id(box), "vertical", 1), None]
