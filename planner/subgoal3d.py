@@ -65,23 +65,11 @@ def grow_polygon(vertices_ccw: Array, margin: float) -> Array:
 
 
 def best_on_segment(a: Array, b: Array, s: Array, f: Array) -> Array:
-    """The point of segment a-b minimising |s p| + |p f| (Theorem 4.1's foot point, optimised).
+    """The point of segment a-b minimising |s p| + |p f| (Theorem 4.1's foot point, optimised); arrays.
 
-    Unfolding the two triangles about the line puts the optimum where the
-    parameter divides the projections of s and f in the ratio of their
-    distances to the line; the sum is convex along the line, so clamping to
-    the segment is exact.
+    See `best_on_edge`, which does the arithmetic.
     """
-    d = b - a
-    L2 = float(d @ d)
-    if L2 < 1e-24:
-        return a.copy()
-    ts = float((s - a) @ d) / L2
-    tf = float((f - a) @ d) / L2
-    ds = float(np.linalg.norm(s - a - ts * d))
-    df = float(np.linalg.norm(f - a - tf * d))
-    t = ts + (tf - ts) * ds / (ds + df) if ds + df > 1e-12 else 0.5 * (ts + tf)
-    return a + min(1.0, max(0.0, t)) * d
+    return np.array(best_on_edge(*(tuple(float(x) for x in p) for p in (a, b, s, f))))
 
 
 def detour_length(s: Array, points: list[Array], f: Array) -> float:
@@ -153,7 +141,13 @@ def _crossing(edges, ax: float, ay: float, bx: float, by: float):
 
 
 def best_on_edge(a: tuple, b: tuple, s: tuple, f: tuple) -> tuple[float, float, float]:
-    """`best_on_segment` in plain floats (the search's and the taut string's hot paths)."""
+    """The point of segment a-b minimising |s p| + |p f|, in plain floats (the search's hot path).
+
+    Unfolding the two triangles about the line puts the optimum where the
+    parameter divides the projections of s and f in the ratio of their
+    distances to the line; the sum is convex along the line, so clamping to
+    the segment is exact (Theorem 4.1's foot point taken to its optimum).
+    """
     dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
     L2 = dx * dx + dy * dy + dz * dz
     if L2 < 1e-24:

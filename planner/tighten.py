@@ -29,6 +29,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .subgoal3d import best_on_segment
+
 Array = np.ndarray
 LinesFn = Callable[[Array], "Sequence[tuple[Array, Array]]"]
 
@@ -38,20 +40,6 @@ _CUT_BISECT = 5
 
 def _norm(p: Array) -> float:
     return math.sqrt(float(p @ p))
-
-
-def best_on_line(a0: Array, a1: Array, s: Array, f: Array) -> Array:
-    """The point of segment a0-a1 minimising |s p| + |p f| (unfold about the line; convex, so clamp)."""
-    d = a1 - a0
-    L2 = float(d @ d)
-    if L2 < 1e-24:
-        return a0.copy()
-    ts = float((s - a0) @ d) / L2
-    tf = float((f - a0) @ d) / L2
-    ds = _norm(s - a0 - ts * d)
-    df = _norm(f - a0 - tf * d)
-    t = ts + (tf - ts) * ds / (ds + df) if ds + df > 1e-12 else 0.5 * (ts + tf)
-    return a0 + min(1.0, max(0.0, t)) * d
 
 
 def _slide(world, a: Array, v: Array, target: Array, c: Array) -> Array | None:
@@ -109,7 +97,7 @@ def tighten(world, path: Array, lines_for: LinesFn | None = None, passes: int = 
             v = pts[i]
             lines = list(lines_for(v)) if lines_for is not None else []
             for e0, e1 in lines:
-                q = _slide(world, a, v, best_on_line(e0, e1, a, c), c)
+                q = _slide(world, a, v, best_on_segment(e0, e1, a, c), c)
                 if q is not None:
                     v = q
             d = c - a
@@ -120,7 +108,7 @@ def tighten(world, path: Array, lines_for: LinesFn | None = None, passes: int = 
                 v = q
             if dim == 3 and not lines:
                 up = np.array([0.0, 0.0, 1.0])
-                q = _slide(world, a, v, best_on_line(v - 1e3 * up, v + 1e3 * up, a, c), c)
+                q = _slide(world, a, v, best_on_segment(v - 1e3 * up, v + 1e3 * up, a, c), c)
                 if q is not None:
                     v = q
             pts[i] = v
