@@ -78,6 +78,7 @@ class _AxisWrap:
     radius_at: object  # w -> radius round the axis there
     side: int  # +1 counter-clockwise in (e1, e2)
     points: list[Point] = field(default_factory=list)
+    step_deg: float = ARC_STEP_DEG
 
     def __post_init__(self) -> None:
         self.vertical = bool(self.u[2] > 1.0 - 1e-12)  # plain float arithmetic for the common case
@@ -92,7 +93,7 @@ class _AxisWrap:
         ax, ay, aw = self.local(a)
         cx, cy, cw = self.local(c)
         r = self.radius_at(min(aw, cw) + (float(self.origin[2]) if self.vertical else 0.0))
-        xy = _wrap_2d((ax, ay), (cx, cy), r, self.side)
+        xy = _wrap_2d((ax, ay), (cx, cy), r, self.side, self.step_deg)
         if xy is None:
             return  # a or c inside the circle: keep the run as it is
         dist = cumulative_lengths([(ax, ay), *xy, (cx, cy)])
@@ -115,6 +116,7 @@ class _BallWrap:
     rho: float
     hint: Array
     points: list[Point] = field(default_factory=list)
+    step_deg: float = ARC_STEP_DEG
 
     def update(self, a: Point, c: Point) -> None:
         ox, oy, oz = (float(v) for v in self.center)
@@ -135,7 +137,7 @@ class _BallWrap:
         h2 = math.atan2(_dot(hint, e2), _dot(hint, e1)) % (2 * math.pi)
         ang_c = math.atan2(c2[1], c2[0]) % (2 * math.pi)
         side = 1 if h2 < ang_c else -1  # counter-clockwise from a passes the angles below c's
-        xy = _wrap_2d((da, 0.0), c2, self.rho, side)
+        xy = _wrap_2d((da, 0.0), c2, self.rho, side, self.step_deg)
         if xy is None:
             return
         self.points = [(ox + x * e1[0] + y * e2[0], oy + x * e1[1] + y * e2[1], oz + x * e1[2] + y * e2[2])
@@ -202,7 +204,8 @@ class _Rim:
             self.points = [at(t)]
 
 
-def _wrap_2d(a: tuple[float, float], c: tuple[float, float], r: float, side: int) -> list[tuple[float, float]] | None:
+def _wrap_2d(a: tuple[float, float], c: tuple[float, float], r: float, side: int,
+             step_deg: float = ARC_STEP_DEG) -> list[tuple[float, float]] | None:
     """Vertices of the shortest way from a round the circle |x| = r on `side` to c.
 
     The arc between the two tangent points as a circumscribed polygon
@@ -224,7 +227,7 @@ def _wrap_2d(a: tuple[float, float], c: tuple[float, float], r: float, side: int
     sweep = (side * (alpha_c - alpha_a)) % (2 * math.pi)
     # Steps of ARC_STEP_DEG, coarser where the polygon's extra length r sweep step^2 / 12 stays under ARC_TOL
     # (a corner rounded by a small clearance needs few vertices).
-    step = max(math.radians(ARC_STEP_DEG), math.sqrt(12.0 * ARC_TOL / max(r * sweep, 1e-300)))
+    step = max(math.radians(step_deg), math.sqrt(12.0 * ARC_TOL / max(r * sweep, 1e-300)))
     n = max(1, int(math.ceil(sweep / step - 1e-9)))
     step = sweep / n
     radius = r / math.cos(step / 2)
@@ -362,7 +365,24 @@ def _length(pts: list[Point]) -> float:
     return sum(math.dist(p, q) for p, q in zip(pts, pts[1:]))
 
 
+COARSE_STEP_DEG = 20.0  # arc steps while the string is pulled; the last sweeps use ARC_STEP_DEG
+
+
 def _sweep(elements: list, sweeps: int, rel_tol: float) -> int:
+    """Gauss-Seidel sweeps to convergence: first with coarse arcs (the tangent points, which the
+    neighbours see, converge the same; the arcs have fewer vertices to rebuild), then fine ones."""
+    wraps = [e for e in elements if hasattr(e, "step_deg")]
+    if not wraps:
+        return _sweeps(elements, sweeps, rel_tol)
+    for e in wraps:
+        e.step_deg = COARSE_STEP_DEG
+    n = _sweeps(elements, sweeps, rel_tol)
+    for e in wraps:
+        e.step_deg = ARC_STEP_DEG
+    return n + _sweeps(elements, sweeps, rel_tol)
+
+
+def _sweeps(elements: list, sweeps: int, rel_tol: float) -> int:
     before = _length(_flatten(elements))
     for n in range(1, sweeps + 1):
         for k in range(1, len(elements) - 1):
