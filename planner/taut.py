@@ -397,40 +397,41 @@ def _sweeps(elements: list, sweeps: int, rel_tol: float) -> int:
 
 
 class _Checker:
-    """Segment checks for the trials, by the collision world's exact entries, each segment asked once.
+    """Segment checks for the trials, each segment asked once.
 
-    Exact entries (`first_hit_chain` / `first_hits`) rather than fcl, which
-    certifies the final path; points outside the bounds block. Trials re-pull
-    the whole string, but elements away from the change come back to the
-    same points, so segments already found free are not asked again.
+    fcl's capsule test answers "free?" (about 11 us a segment whatever the
+    shape; an exact entry into a rounded or curved solid costs more); the
+    exact first hit is asked only for the segment that is blocked, where the
+    repair needs to know the obstacle. Points outside the bounds block.
+    Trials re-pull the whole string, but elements away from the change come
+    back to the same points, so segments already found free are not asked
+    again.
     """
 
     def __init__(self, world, clearance: float):
         self.world, self.clearance = world, clearance
         self.known_free: set = set()
 
-    def first_blocked(self, pts: list) -> tuple[int, object] | None:
-        """(i, hit) of the first blocked segment pts[i] -> pts[i + 1] (hit None: out of bounds), or None."""
+    def first_blocked(self, pts: list, want_hit: bool = True) -> tuple[int, object] | None:
+        """(i, hit) of the first blocked segment pts[i] -> pts[i + 1] (hit None: out of the bounds, or the
+        exact entries disagree with fcl at the clearance, or not `want_hit`), or None."""
         world = self.world
         for i, p in enumerate(pts):
             if not world.in_bounds(p):
                 return max(i - 1, 0), None
-        todo = [i for i in range(len(pts) - 1) if (pts[i], pts[i + 1]) not in self.known_free]
-        if not todo:
-            return None
-        if len(todo) == len(pts) - 1:
-            found = world.first_hit_chain(pts, self.clearance)
-            hits = [None] * len(todo) if found is None else [None] * found[0] + [found[1]]
-        else:
-            hits = world.first_hits([pts[i] for i in todo], [pts[i + 1] for i in todo], self.clearance)
-        for i, hit in zip(todo, hits):
-            if hit is not None:
-                return i, hit
-            self.known_free.add((pts[i], pts[i + 1]))
+        for i in range(len(pts) - 1):
+            seg = (pts[i], pts[i + 1])
+            if seg in self.known_free:
+                continue
+            if world.segment_free(pts[i], pts[i + 1], self.clearance):
+                self.known_free.add(seg)
+                continue
+            hit = world.first_hit(np.asarray(pts[i]), np.asarray(pts[i + 1]), self.clearance) if want_hit else None
+            return i, hit
         return None
 
     def free(self, pts: list) -> bool:
-        return self.first_blocked(pts) is None
+        return self.first_blocked(pts, want_hit=False) is None
 
 
 def _first_blocked(check: _Checker, elements: list):
@@ -463,7 +464,7 @@ def _repair(world, check: _Checker, elements: list, margin: float, sweeps: int, 
             return elements
         k_from, k_to, a, b, hit = blocked
         if k_from == k_to or hit is None:
-            return None  # inside one wrap, or a point out of the bounds: give up
+            return None  # inside one wrap, out of the bounds, or no exact hit to go round: give up
         obstacle = world.obstacles[hit.index]
         best, best_len = None, math.inf
         for detour in subgoal_rules.candidates(obstacle, np.asarray(a), np.asarray(b), margin):
@@ -474,13 +475,13 @@ def _repair(world, check: _Checker, elements: list, margin: float, sweeps: int, 
             trial = [copy.copy(e) for e in elements[:k_from + 1]] + inserted + [copy.copy(e) for e in elements[k_to:]]
             _sweep(trial, sweeps, rel_tol)
             length = _length(_flatten(trial))
-            if length < best_len and _first_blocked(check, trial) is None:
+            if length < best_len and check.free(_flatten(trial)):
                 best, best_len = trial, length
         if best is None:
             # Nothing free in one step: take the first alternative and let the next round go on.
             return None
         elements = best
-    return elements if _first_blocked(check, elements) is None else None
+    return elements if check.free(_flatten(elements)) else None
 
 
 def pull_taut(world, path: Array, keys: list, margin: float, sweeps: int = 40,
