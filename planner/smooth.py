@@ -15,12 +15,17 @@ Array = np.ndarray
 
 
 def _sees(world, a: Array, b: Array) -> bool:
-    """a -> b is free: the exact entry test first, fcl's capsule for the segments it lets through.
+    """a -> b is free: fcl's capsule answers, in 2D after the exact entry test.
 
     Most tries fail (the chord past a hull vertex cuts into the obstacle it
-    wraps) and the exact test rejects them for a fraction of an fcl query;
-    an accepted shortcut is still fcl's answer.
+    wraps). In 2D the exact entries of circles and polygons reject them for
+    a fraction of an fcl query; in 3D the exact entry into a rounded edge, a
+    rim or an ellipsoid costs more than fcl's capsule test (fig. 11's
+    shortcut 1.15 -> 0.50 ms), so fcl alone answers. An accepted shortcut is
+    always fcl's answer.
     """
+    if world.dim == 3:
+        return world.segment_free(a, b)
     return world.first_hit(a, b) is None and world.segment_free(a, b)
 
 
