@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .memo import memo
-from .obstacles import Box, Cylinder, Prism
+from .obstacles import Box, Cylinder, Prism, _clip_interval
 
 Array = np.ndarray
 CIRCLE_SIDES = 8  # inscribed: a bound that is 8 % of the radius weaker, at half the visibility work
@@ -79,24 +79,9 @@ class WallBound:
         for x0, y0, x1, y1, planes in self.polygons:
             if sx1 < x0 or sx0 > x1 or sy1 < y0 or sy0 > y1:
                 continue
-            lo, hi = 0.0, 1.0
-            for nx, ny, h in planes:
-                num = h - (nx * ax + ny * ay)
-                den = nx * dx + ny * dy
-                if den == 0.0:
-                    if num < 0:
-                        break
-                    continue
-                t = num / den
-                if den < 0:
-                    if t > lo:
-                        lo = t
-                elif t < hi:
-                    hi = t
-                if hi - lo <= 1e-9:
-                    break
-            else:
-                return False
+            span = _clip_interval((h - (nx * ax + ny * ay), nx * dx + ny * dy) for nx, ny, h in planes)
+            if span is not None and span[1] - span[0] > 1e-9:
+                return False  # through the footprint's interior, not only along its boundary
         return True
 
 
