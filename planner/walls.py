@@ -43,9 +43,7 @@ class WallBound:
 
     goal: Array  # (3,)
     polygons: tuple  # per footprint: (xmin, ymin, xmax, ymax, ((nx, ny, h), ...)), plain floats
-    vertices: Array  # (V, 2)
-    to_goal: Array  # (V,) D(v), inf where the goal cannot be reached
-    reachable: tuple = ()  # (x, y, D(v)) of the vertices with a finite D, plain floats
+    reachable: tuple  # (x, y, D(v)) of the vertices from which the goal can be reached, plain floats
 
     _known: dict = field(default_factory=dict, compare=False, repr=False)  # D by ground point
 
@@ -225,6 +223,5 @@ def wall_bound(obstacles, clearance: float, bounds, goal) -> WallBound | None:
             if d + w < dist[v]:
                 dist[v] = d + w
                 heapq.heappush(heap, (dist[v], v))
-    dist = np.array(dist)
-    reachable = tuple((x, y, d) for (x, y), d in zip(verts.tolist(), dist.tolist()) if d < math.inf)
-    return WallBound(goal, graph.polygons, verts, dist, reachable)
+    reachable = tuple((x, y, d) for (x, y), d in zip(verts.tolist(), dist) if d < math.inf)
+    return WallBound(goal, graph.polygons, reachable)
