@@ -21,10 +21,12 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sitl_tests"))
 
-from companion.mavlink.connection import ConnectConfig, connect  # noqa: E402
-from companion.mavlink.mission import MissionError, MissionType, TransferConfig, plans_equal  # noqa: E402
-from companion.sim import Faults, MissionServerConfig, SimConfig, SimVehicle  # noqa: E402
 from plans_fixtures import mission  # noqa: E402
+
+from companion.mavlink.connection import ConnectConfig, connect  # noqa: E402
+from companion.mavlink.mission import MissionError, MissionType, TransferConfig  # noqa: E402
+from companion.sim import MissionServerConfig, SimConfig, SimVehicle  # noqa: E402
+from companion.transfer.compare import plans_equal  # noqa: E402
 
 
 def free_port() -> int:
@@ -58,7 +60,9 @@ async def clean_times(n_items: int, repeats: int = 5) -> tuple[float, float]:
     return statistics.median(up), statistics.median(down)
 
 
-async def lossy_tries(tries: int, loss: float, n_items: int, timeout_s: float) -> tuple[int, int, int, list[float]]:
+async def lossy_tries(
+    tries: int, loss: float, n_items: int, timeout_s: float
+) -> tuple[int, int, int, list[float]]:
     ok_up = ok_both = 0
     times = []
     for seed in range(tries):
@@ -82,7 +86,9 @@ async def lossy_tries(tries: int, loss: float, n_items: int, timeout_s: float) -
 
 
 async def dead_link(timeout_s: float) -> float:
-    sim, conn = await session(SimConfig(), TransferConfig(timeout_s=timeout_s, retries=5, verify_lost_ack=False))
+    sim, conn = await session(
+        SimConfig(), TransferConfig(timeout_s=timeout_s, retries=5, verify_lost_ack=False)
+    )
     sim.faults.go_silent(3600)
     t = time.perf_counter()
     try:
@@ -101,14 +107,20 @@ async def main() -> None:
     ap.add_argument("--loss", type=float, default=0.2)
     ap.add_argument("--items", type=int, default=50)
     ap.add_argument("--timeout", type=float, default=0.3, help="protocol timeout for the lossy tries (s)")
-    ap.add_argument("--skip-default-dead-link", action="store_true", help="skip the 9 s dead-link run at 1.5 s")
+    ap.add_argument(
+        "--skip-default-dead-link", action="store_true", help="skip the 9 s dead-link run at 1.5 s"
+    )
     args = ap.parse_args()
     up, down = await clean_times(args.items)
-    print(f"clean loopback, {args.items} items: upload {up * 1000:.1f} ms, download {down * 1000:.1f} ms (median of 5)")
+    print(
+        f"clean loopback, {args.items} items: upload {up * 1000:.1f} ms, download {down * 1000:.1f} ms (median of 5)"
+    )
     ok_up, ok_both, n, times = await lossy_tries(args.tries, args.loss, args.items, args.timeout)
-    print(f"{args.loss:.0%} loss each way (+5% dup, 5% reorder), timeout {args.timeout} s, 5 retries: "
-          f"upload ok {ok_up}/{n}, upload+download ok {ok_both}/{n}; "
-          f"median {statistics.median(times):.1f} s, max {max(times):.1f} s per try")
+    print(
+        f"{args.loss:.0%} loss each way (+5% dup, 5% reorder), timeout {args.timeout} s, 5 retries: "
+        f"upload ok {ok_up}/{n}, upload+download ok {ok_both}/{n}; "
+        f"median {statistics.median(times):.1f} s, max {max(times):.1f} s per try"
+    )
     if not args.skip_default_dead_link:
         print(f"dead link -> TIMEOUT at 1.5 s x 6 tries: {await dead_link(1.5):.2f} s")
     print(f"dead link -> TIMEOUT at {args.timeout} s x 6 tries: {await dead_link(args.timeout):.2f} s")

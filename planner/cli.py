@@ -9,12 +9,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
-from .plan import methods, plan
-from .result import PlanResult
-from .scene import Scene, SceneError
+from planner.planning import methods, plan
+from planner.result import PlanResult
+from planner.scene import Scene, SceneError
 
 DATA = Path(__file__).resolve().parent / "data"
 
@@ -25,9 +25,11 @@ def _load(path: str) -> Scene:
 
 def _summary(name: str, result: PlanResult) -> str:
     if result.ok:
-        return (f"{name}: {result.status.value}, {len(result.path)} waypoints, length {result.length:.3f}, "
-                f"{result.time_s * 1e3:.2f} ms ({result.planner}, {result.stats.collision_checks} checks, "
-                f"{result.stats.expansions} expansions)")
+        return (
+            f"{name}: {result.status.value}, {len(result.path)} waypoints, length {result.length:.3f}, "
+            f"{result.time_s * 1e3:.2f} ms ({result.planner}, {result.stats.collision_checks} checks, "
+            f"{result.stats.expansions} expansions)"
+        )
     return f"{name}: {result.status.value} ({result.planner}): {result.reason}"
 
 
@@ -44,7 +46,7 @@ def _cmd_plan(args) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from .plot import plot_scene
+    from planner.viz.plot import plot_scene
 
     scene = _load(args.scene)
     result = plan(scene, method=args.method)
@@ -60,7 +62,7 @@ def _cmd_check(args) -> int:
 
 
 def _cmd_demo(args) -> int:
-    from .plot import plot_scene
+    from planner.viz.plot import plot_scene
 
     out_dir = Path(args.out)
     code = 0
@@ -106,12 +108,14 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "bench":
-        from .bench import main as bench_main
+        from planner.bench.command import main as bench_main
 
         return bench_main(argv[1:])
     args = build_parser().parse_args(argv)
     if getattr(args, "method", None) is not None and args.method not in methods():
-        print(f"planner: unknown method {args.method!r}; known: {', '.join(sorted(methods()))}", file=sys.stderr)
+        print(
+            f"planner: unknown method {args.method!r}; known: {', '.join(sorted(methods()))}", file=sys.stderr
+        )
         return 2
     try:
         return args.func(args)

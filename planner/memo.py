@@ -11,8 +11,8 @@ includes its rasterising.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import lru_cache
-from typing import Callable
 
 _CACHES: list = []
 

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .geometry import path_length
+from planner.geometry import path_length
 
 
 class Status(str, Enum):
@@ -52,14 +52,28 @@ class PlanResult:
         return self.status is Status.OK
 
     @classmethod
-    def from_path(cls, path, planner: str, time_s: float, status: Status = Status.OK, **kwargs) -> "PlanResult":
+    def from_path(cls, path, planner: str, time_s: float, status: Status = Status.OK, **kwargs) -> PlanResult:
         pts = tuple(tuple(float(x) for x in p) for p in np.asarray(path, float))
-        return cls(status=status, path=pts, length=path_length(np.asarray(path, float)) if pts else 0.0,
-                   time_s=time_s, planner=planner, **kwargs)
+        return cls(
+            status=status,
+            path=pts,
+            length=path_length(np.asarray(path, float)) if pts else 0.0,
+            time_s=time_s,
+            planner=planner,
+            **kwargs,
+        )
 
     @classmethod
-    def failure(cls, status: Status, reason: str, planner: str, time_s: float, **kwargs) -> "PlanResult":
-        return cls(status=status, path=(), length=float("inf"), time_s=time_s, planner=planner, reason=reason, **kwargs)
+    def failure(cls, status: Status, reason: str, planner: str, time_s: float, **kwargs) -> PlanResult:
+        return cls(
+            status=status,
+            path=(),
+            length=float("inf"),
+            time_s=time_s,
+            planner=planner,
+            reason=reason,
+            **kwargs,
+        )
 
     def to_json(self) -> dict:
         """The CLI's JSON object (shared/scene-format.md, 'Planner result')."""

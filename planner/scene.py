@@ -22,8 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from .geometry import is_convex_polygon
-from .obstacles import (
+from planner.errors import PlannerError
+from planner.geometry import is_convex_polygon
+from planner.shapes import (
     SHAPES_2D,
     SHAPES_3D,
     Box,
@@ -43,7 +44,7 @@ FORMAT_VERSION = 1
 _OPTIONAL_OBSTACLE_KEYS = {"id", "label", "name"}
 
 
-class SceneError(ValueError):
+class SceneError(PlannerError):
     """A scene file breaks a rule of the format; the message names the item and the rule."""
 
 
@@ -93,7 +94,7 @@ class Scene:
     # ------------------------------------------------------------ loading
 
     @classmethod
-    def load(cls, path: str | Path) -> "Scene":
+    def load(cls, path: str | Path) -> Scene:
         path = Path(path)
         try:
             data = json.loads(path.read_text())
@@ -107,7 +108,7 @@ class Scene:
             raise SceneError(f"{path}: {exc}") from exc
 
     @classmethod
-    def from_dict(cls, data: Any) -> "Scene":
+    def from_dict(cls, data: Any) -> Scene:
         return _SceneReader(data).read()
 
     def to_dict(self) -> dict:
@@ -187,7 +188,9 @@ class _SceneReader:
         goal = _vector(self.field("goal"), dim, "goal")
         for label, point in (("start", start), ("goal", goal)):
             if not bounds.contains(point, tol=0.0):
-                raise SceneError(f"{label}: {list(point)} lies outside bounds {list(bounds.min)}..{list(bounds.max)}")
+                raise SceneError(
+                    f"{label}: {list(point)} lies outside bounds {list(bounds.min)}..{list(bounds.max)}"
+                )
             p = np.asarray(point, float).reshape(1, -1)
             for i, obstacle in enumerate(obstacles):
                 d = float(obstacle.signed_distance(p)[0])
@@ -196,7 +199,9 @@ class _SceneReader:
                         f"obstacles[{i}] ({obstacle.kind}): {label} {list(point)} lies inside it grown by "
                         f"clearance {vehicle.clearance:g} (distance {d:.4g})"
                     )
-        return Scene(dim=dim, bounds=bounds, start=start, goal=goal, vehicle=vehicle, obstacles=obstacles, name=name)
+        return Scene(
+            dim=dim, bounds=bounds, start=start, goal=goal, vehicle=vehicle, obstacles=obstacles, name=name
+        )
 
     def bounds(self, dim: int) -> Bounds:
         raw = self.field("bounds")
@@ -255,7 +260,9 @@ def _read_obstacle(raw: Any, index: int, dim: int) -> Obstacle:
     if kind not in shapes:
         other = SHAPES_3D if dim == 2 else SHAPES_2D
         hint = f" ('{kind}' is a {5 - dim}D shape)" if kind in other else ""
-        raise SceneError(f"{where}: type must be one of {sorted(shapes)} in a {dim}D scene, got {kind!r}{hint}")
+        raise SceneError(
+            f"{where}: type must be one of {sorted(shapes)} in a {dim}D scene, got {kind!r}{hint}"
+        )
     required, optional = _FIELDS[kind]
     missing = required - set(raw)
     if missing:

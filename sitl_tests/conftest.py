@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import socket
 import sys
+from collections.abc import AsyncIterator, Awaitable, Callable
 from pathlib import Path
-from typing import AsyncIterator, Awaitable, Callable
 
 import pytest
 
@@ -29,8 +29,11 @@ def udp_port() -> int:
     return free_port()
 
 
-FAST = ConnectConfig(heartbeat_timeout_s=5.0, transfer=TransferConfig(timeout_s=0.5, retries=5),
-                     params=ParamConfig(timeout_s=0.5, retries=3))
+FAST = ConnectConfig(
+    heartbeat_timeout_s=5.0,
+    transfer=TransferConfig(timeout_s=0.5, retries=5),
+    params=ParamConfig(timeout_s=0.5, retries=3),
+)
 
 StartSim = Callable[..., Awaitable[SimVehicle]]
 Connect = Callable[..., Awaitable[Connection]]

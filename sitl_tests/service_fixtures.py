@@ -11,16 +11,16 @@ from __future__ import annotations
 import asyncio
 import math
 import socket
+from collections.abc import AsyncIterator
 from dataclasses import replace
 from importlib import resources
 from pathlib import Path
-from typing import AsyncIterator
 
 import pytest
 
-from companion.config import ConnectionConfig, ServiceConfig, UploadConfig, WatchConfig
+from companion.files.plans import Plan, load_plan
 from companion.mavlink.items import MissionItem
-from companion.plans import Plan, load_plan
+from companion.service.config import ConnectionConfig, ServiceConfig, UploadConfig, WatchConfig
 
 mavsdk = pytest.importorskip("mavsdk.asyncio")
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
@@ -45,8 +45,9 @@ def fast_config(url: str, backup_dir: Path, **planning) -> ServiceConfig:
     """Short protocol steps (loopback), but a stalled transfer is given up only after 8 s, as ArduPilot does:
     under loss the vehicle's re-requests (every 1 s) are what carries an upload on."""
     cfg = ServiceConfig(
-        connection=ConnectionConfig(url=url, heartbeat_timeout_s=5.0, transfer_timeout_s=0.4, transfer_retries=20,
-                                    param_timeout_s=0.4),
+        connection=ConnectionConfig(
+            url=url, heartbeat_timeout_s=5.0, transfer_timeout_s=0.4, transfer_retries=20, param_timeout_s=0.4
+        ),
         upload=UploadConfig(attempts=2, restore_attempts=6, restore_backoff_s=0.5),
         watch=WatchConfig(poll_interval_s=0.3, backoff_initial_s=0.2, backoff_max_s=1.0),
     )
@@ -58,20 +59,42 @@ def fast_config(url: str, backup_dir: Path, **planning) -> ServiceConfig:
 
 # ---------------------------------------------------------------- MAVSDK as the ground station
 
+
 def to_raw(item: MissionItem, mission_type: int) -> RawItem:
     """Our typed item as MAVSDK's MISSION_ITEM_INT mirror (x/y in 1e7 degrees for global frames)."""
     msg = item.to_msg(1, 1)
-    return RawItem(item.seq, msg.frame, msg.command, int(item.current), int(item.autocontinue), msg.param1,
-                   msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z, mission_type)
+    return RawItem(
+        item.seq,
+        msg.frame,
+        msg.command,
+        int(item.current),
+        int(item.autocontinue),
+        msg.param1,
+        msg.param2,
+        msg.param3,
+        msg.param4,
+        msg.x,
+        msg.y,
+        msg.z,
+        mission_type,
+    )
 
 
 def from_raw(raw: RawItem) -> MissionItem:
     global_frame = raw.frame in (0, 3, 5, 6, 10, 11)
     scale = 1e7 if global_frame else 1.0
-    return MissionItem(seq=raw.seq, command=raw.command, frame=raw.frame,
-                       params=(raw.param1, raw.param2, raw.param3, raw.param4),
-                       lat_deg=raw.x / scale, lon_deg=raw.y / scale, alt_m=raw.z, current=bool(raw.current),
-                       autocontinue=bool(raw.autocontinue), mission_type=raw.mission_type)
+    return MissionItem(
+        seq=raw.seq,
+        command=raw.command,
+        frame=raw.frame,
+        params=(raw.param1, raw.param2, raw.param3, raw.param4),
+        lat_deg=raw.x / scale,
+        lon_deg=raw.y / scale,
+        alt_m=raw.z,
+        current=bool(raw.current),
+        autocontinue=bool(raw.autocontinue),
+        mission_type=raw.mission_type,
+    )
 
 
 class GroundStation:
@@ -91,7 +114,9 @@ class GroundStation:
         await asyncio.wait_for(self.mission_raw.upload_geofence(raws), MAVSDK_TIMEOUT_S)
 
     async def download_mission(self) -> list[MissionItem]:
-        return [from_raw(r) for r in await asyncio.wait_for(self.mission_raw.download_mission(), MAVSDK_TIMEOUT_S)]
+        return [
+            from_raw(r) for r in await asyncio.wait_for(self.mission_raw.download_mission(), MAVSDK_TIMEOUT_S)
+        ]
 
 
 async def open_ground_station(sim_port: int) -> tuple[Mavsdk, GroundStation]:
@@ -121,6 +146,7 @@ async def ground_station_for() -> AsyncIterator:
 
 
 # ---------------------------------------------------------------- independent geometry checks
+
 
 def polyline_enu(items: list[MissionItem], home) -> list[tuple[int, tuple[float, float, float]]]:
     """(seq, ENU point) of every position item, home first, with the sim's own conversion."""

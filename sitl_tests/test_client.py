@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 
+import plans_fixtures as pf
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -12,8 +13,6 @@ from companion.mavlink.mission import MissionError, MissionResult, MissionType
 from companion.mavlink.params import ParamError, ParamResult
 from companion.mavlink.telemetry import Telemetry
 from companion.sim import MissionServerConfig, SimConfig
-
-import plans_fixtures as pf
 
 
 async def test_finds_the_autopilot_from_its_heartbeat(vehicle):
@@ -32,11 +31,18 @@ async def test_lost_heartbeat_is_noticed(sim, connect_to):
     assert not conn.heartbeat.alive
 
 
-@pytest.mark.parametrize("profile,name,value", [
-    ("plane", "ROLL_LIMIT_DEG", 45.0), ("plane", "AIRSPEED_CRUISE", 22.0), ("plane", "FENCE_TYPE", 7),
-    ("plane-legacy", "LIM_ROLL_CD", 4500), ("plane-legacy", "TRIM_ARSPD_CM", 2200),
-    ("copter", "WPNAV_SPEED", 1000.0), ("copter", "WPNAV_RADIUS", 200.0),
-])
+@pytest.mark.parametrize(
+    "profile,name,value",
+    [
+        ("plane", "ROLL_LIMIT_DEG", 45.0),
+        ("plane", "AIRSPEED_CRUISE", 22.0),
+        ("plane", "FENCE_TYPE", 7),
+        ("plane-legacy", "LIM_ROLL_CD", 4500),
+        ("plane-legacy", "TRIM_ARSPD_CM", 2200),
+        ("copter", "WPNAV_SPEED", 1000.0),
+        ("copter", "WPNAV_RADIUS", 200.0),
+    ],
+)
 @pytest.mark.parametrize("identity", ["ardupilot", "px4"])
 async def test_param_read_decodes_both_encodings(start_sim, connect_to, profile, name, value, identity):
     sim = await start_sim(SimConfig(profile=profile, identity=identity))
@@ -186,8 +192,10 @@ async def test_no_space_is_reported(start_sim, connect_to):
 
 
 async def test_tcp_link(start_sim, connect_to):
-    from conftest import free_port
     import socket
+
+    from conftest import free_port
+
     port = free_port(socket.SOCK_STREAM)
     sim = await start_sim(url=f"tcpin:127.0.0.1:{port}")
     conn = await connect_to(sim, url=f"tcp:127.0.0.1:{port}")

@@ -5,26 +5,29 @@ from __future__ import annotations
 import asyncio
 import time
 
+import plans_fixtures as pf
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.mavlink.connection import ConnectConfig
+from companion.mavlink.heartbeat import Autopilot
 from companion.mavlink.link import Link
 from companion.mavlink.mission import MissionClient, MissionError, MissionResult, MissionType, TransferConfig
-from companion.mavlink.heartbeat import Autopilot
 from companion.mavlink.params import ParamConfig
-from companion.sim import Faults, MissionServerConfig, SimConfig
+from companion.sim import MissionServerConfig, SimConfig
 
-import plans_fixtures as pf
-from conftest import free_port
-
-LOSSY = ConnectConfig(heartbeat_timeout_s=5.0, transfer=TransferConfig(timeout_s=0.2, retries=5),
-                      params=ParamConfig(timeout_s=0.2, retries=5))
+LOSSY = ConnectConfig(
+    heartbeat_timeout_s=5.0,
+    transfer=TransferConfig(timeout_s=0.2, retries=5),
+    params=ParamConfig(timeout_s=0.2, retries=5),
+)
 BAD_LINK = dict(drop_in=0.2, drop_out=0.2, duplicate=0.1, reorder=0.1, reorder_delay_s=0.02)
 
 
 def _sim_config(seed: int, abandon_s: float = 3.0, **missions) -> SimConfig:
-    return SimConfig(seed=seed, missions=MissionServerConfig(rerequest_s=0.15, abandon_s=abandon_s, **missions))
+    return SimConfig(
+        seed=seed, missions=MissionServerConfig(rerequest_s=0.15, abandon_s=abandon_s, **missions)
+    )
 
 
 async def _attempt(coro) -> MissionError | None:
@@ -205,17 +208,31 @@ async def test_out_of_order_and_duplicate_requests_are_answered(udp_port):
     vehicle = await Link.connect(f"udpin:127.0.0.1:{udp_port}", system_id=1, component_id=1)
     client_link = await Link.connect(f"udpout:127.0.0.1:{udp_port}")
     try:
-        client = MissionClient(client_link, Autopilot(1, 1, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-                                                      mavlink.MAV_TYPE_QUADROTOR), TransferConfig(timeout_s=1.0))
+        client = MissionClient(
+            client_link,
+            Autopilot(1, 1, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, mavlink.MAV_TYPE_QUADROTOR),
+            TransferConfig(timeout_s=1.0),
+        )
         from companion.sim import DEFAULT_HOME
+
         items = pf.fence(DEFAULT_HOME)[:5]
         got: dict[int, object] = {}
         with vehicle.subscribe("MISSION_COUNT", "MISSION_ITEM_INT") as sub:
             upload = asyncio.create_task(client.upload(items, MissionType.FENCE))
             count = await sub.get(2.0)
             assert count.count == 5 and count.mission_type == MissionType.FENCE
-            for seq, legacy in [(2, False), (0, True), (0, False), (4, True), (1, False), (3, True), (2, True)]:
-                encode = vehicle.mav.mission_request_encode if legacy else vehicle.mav.mission_request_int_encode
+            for seq, legacy in [
+                (2, False),
+                (0, True),
+                (0, False),
+                (4, True),
+                (1, False),
+                (3, True),
+                (2, True),
+            ]:
+                encode = (
+                    vehicle.mav.mission_request_encode if legacy else vehicle.mav.mission_request_int_encode
+                )
                 vehicle.send(encode(1, 191, seq, MissionType.FENCE))
                 msg = await sub.get(2.0)
                 assert msg.get_type() == "MISSION_ITEM_INT" and msg.seq == seq
@@ -227,6 +244,7 @@ async def test_out_of_order_and_duplicate_requests_are_answered(udp_port):
             vehicle.send(vehicle.mav.mission_ack_encode(1, 191, mavlink.MAV_MISSION_ACCEPTED, 1))
             await asyncio.wait_for(upload, 2.0)
         from companion.mavlink.items import MissionItem
+
         assert all(MissionItem.from_msg(got[i]).same_as(items[i]) for i in range(5))
     finally:
         await client_link.close()
@@ -239,9 +257,11 @@ async def test_nack_maps_to_result(udp_port):
     try:
         client = MissionClient(client_link, Autopilot(1, 1, 3, 2), TransferConfig(timeout_s=1.0))
         with vehicle.subscribe("MISSION_COUNT") as sub:
-            for code, result in [(mavlink.MAV_MISSION_DENIED, MissionResult.DENIED),
-                                 (mavlink.MAV_MISSION_INVALID_PARAM3, MissionResult.INVALID_PARAM),
-                                 (mavlink.MAV_MISSION_UNSUPPORTED_FRAME, MissionResult.UNSUPPORTED_FRAME)]:
+            for code, result in [
+                (mavlink.MAV_MISSION_DENIED, MissionResult.DENIED),
+                (mavlink.MAV_MISSION_INVALID_PARAM3, MissionResult.INVALID_PARAM),
+                (mavlink.MAV_MISSION_UNSUPPORTED_FRAME, MissionResult.UNSUPPORTED_FRAME),
+            ]:
                 upload = asyncio.create_task(client.upload(pf.rally(_home()), MissionType.RALLY))
                 await sub.get(2.0)
                 vehicle.send(vehicle.mav.mission_ack_encode(1, 191, code, MissionType.RALLY))
@@ -255,4 +275,5 @@ async def test_nack_maps_to_result(udp_port):
 
 def _home():
     from companion.sim import DEFAULT_HOME
+
     return DEFAULT_HOME

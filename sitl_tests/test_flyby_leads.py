@@ -14,11 +14,10 @@ import math
 import numpy as np
 from shapely.geometry import LineString, Point
 
-from companion.flyby import FlyBy, turn_arc
-from companion.geodesy import GeoPoint, enu_to_horizontal, to_enu
+from companion.geo.geodesy import GeoPoint, enu_to_horizontal, to_enu
 from companion.mavlink.items import MissionItem
-from companion.sim import SimConfig, SimVehicle
-from companion.sim import kinematics
+from companion.planning.flyby import FlyBy, turn_arc
+from companion.sim import SimConfig, SimVehicle, kinematics
 
 HOME = GeoPoint(-35.3632621, 149.1652374, 584.0)
 MARGIN_M = 5.0
@@ -30,9 +29,13 @@ def _wp(x: float, y: float, z: float = 100.0) -> MissionItem:
 
 
 def _fly(points) -> np.ndarray:
-    items = [MissionItem(0, 16, 0, (0.0,) * 4, HOME.lat_deg, HOME.lon_deg, HOME.alt_m)] + [_wp(*p[:2]) for p in points]
-    items = [MissionItem(i, it.command, it.frame, it.params, it.lat_deg, it.lon_deg, it.alt_m)
-             for i, it in enumerate(items)]
+    items = [MissionItem(0, 16, 0, (0.0,) * 4, HOME.lat_deg, HOME.lon_deg, HOME.alt_m)] + [
+        _wp(*p[:2]) for p in points
+    ]
+    items = [
+        MissionItem(i, it.command, it.frame, it.params, it.lat_deg, it.lon_deg, it.alt_m)
+        for i, it in enumerate(items)
+    ]
     limits = SimVehicle(SimConfig(profile="plane", home=HOME)).limits()
     start = kinematics.State(east_m=points[0][0], north_m=points[0][1], up_m=100.0, heading_rad=math.pi / 2)
     track = kinematics.fly(items, HOME, limits, dt=0.2, start=start)
@@ -42,8 +45,11 @@ def _fly(points) -> np.ndarray:
 def test_lead_point_makes_the_plane_turn_on_the_arc():
     limits = SimVehicle(SimConfig(profile="plane", home=HOME)).limits()
     r1 = 60.0  # the planner's R1 (WP_LOITER_RAD), wider than the plane's own turn
-    prev, corner, nxt = (0.0, 0.0, 100.0), (600.0, 0.0, 100.0), (600.0 + 600 * math.cos(math.pi / 3),
-                                                                  600 * math.sin(math.pi / 3), 100.0)
+    prev, corner, nxt = (
+        (0.0, 0.0, 100.0),
+        (600.0, 0.0, 100.0),
+        (600.0 + 600 * math.cos(math.pi / 3), 600 * math.sin(math.pi / 3), 100.0),
+    )
     # A zone just outside the planner's arc of radius R1 (the margin off it), inside the corner.
     arc_r1 = LineString(turn_arc(prev, corner, nxt, r1))
     mid = np.asarray(arc_r1.interpolate(0.5, normalized=True).coords[0])
@@ -63,7 +69,9 @@ def test_lead_point_makes_the_plane_turn_on_the_arc():
     plain = LineString(_fly([prev, corner, nxt, far]))
     led = LineString(_fly([prev, lead, corner, nxt, far]))
     assert plain.distance(zone) < MARGIN_M, "without the lead point the plane should cut into the margin"
-    assert led.distance(zone) >= MARGIN_M, f"with the lead point the track comes within {led.distance(zone):.2f} m"
+    assert led.distance(zone) >= MARGIN_M, (
+        f"with the lead point the track comes within {led.distance(zone):.2f} m"
+    )
     # and it flies the arc of its own turn radius: within a few metres of it (0.2 s steps of 4.4 m)
     arc_r = LineString(turn_arc(prev, corner, nxt, limits.turn_radius_m))
     assert max(led.distance(Point(p)) for p in arc_r.coords) < 2.0

@@ -8,23 +8,36 @@ import pytest
 
 mavsdk = pytest.importorskip("mavsdk")
 
-from mavsdk.asyncio import Mavsdk, Configuration  # noqa: E402
-from mavsdk.asyncio.plugins.mission_raw import MissionItem as RawItem, MissionRawAsync  # noqa: E402
+import plans_fixtures as pf  # noqa: E402
+from conftest import free_port  # noqa: E402
+from mavsdk.asyncio import Configuration, Mavsdk  # noqa: E402
+from mavsdk.asyncio.plugins.mission_raw import MissionItem as RawItem  # noqa: E402
+from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
 from mavsdk.asyncio.plugins.param import ParamAsync  # noqa: E402
 from mavsdk.component_type import ComponentType  # noqa: E402
 
 from companion.mavlink.mission import MissionType  # noqa: E402
 from companion.sim import SimConfig  # noqa: E402
 
-import plans_fixtures as pf  # noqa: E402
-from conftest import free_port  # noqa: E402
-
 
 def _raw(item, mission_type: int) -> RawItem:
     msg = item.to_msg(1, 1)
     current = 1 if msg.seq == 0 and mission_type == 0 else 0  # MAVSDK wants exactly one current item
-    return RawItem(msg.seq, msg.frame, msg.command, current, msg.autocontinue, msg.param1, msg.param2,
-                   msg.param3, msg.param4, msg.x, msg.y, msg.z, mission_type)
+    return RawItem(
+        msg.seq,
+        msg.frame,
+        msg.command,
+        current,
+        msg.autocontinue,
+        msg.param1,
+        msg.param2,
+        msg.param3,
+        msg.param4,
+        msg.x,
+        msg.y,
+        msg.z,
+        mission_type,
+    )
 
 
 @pytest.fixture
@@ -60,11 +73,13 @@ async def test_mavsdk_mission_and_geofence_round_trip(mavsdk_system):
     assert pf.same_items(items, sim.mission, skip_home=True)
     got = await asyncio.wait_for(raw.download_mission(), 20)
     assert len(got) == len(items)
-    assert [(g.command, g.x, g.y) for g in got[1:]] == [(it.to_msg(1, 1).command, it.to_msg(1, 1).x,
-                                                        it.to_msg(1, 1).y) for it in items[1:]]
+    assert [(g.command, g.x, g.y) for g in got[1:]] == [
+        (it.to_msg(1, 1).command, it.to_msg(1, 1).x, it.to_msg(1, 1).y) for it in items[1:]
+    ]
     fence = pf.fence(sim.home)
     await asyncio.wait_for(raw.upload_geofence([_raw(it, MissionType.FENCE) for it in fence]), 20)
     assert pf.same_items(fence, sim.fence)
     got_fence = await asyncio.wait_for(raw.download_geofence(), 20)
     assert [(g.command, g.x, g.y, g.param1) for g in got_fence] == [
-        (it.command, it.to_msg(1, 1).x, it.to_msg(1, 1).y, it.params[0]) for it in fence]
+        (it.command, it.to_msg(1, 1).x, it.to_msg(1, 1).y, it.params[0]) for it in fence
+    ]

@@ -16,13 +16,13 @@ import math
 
 import numpy as np
 import pytest
+from service_fixtures import demo_plan, fast_config, free_udp_port, ground_station_for, polyline_enu  # noqa: F401
 from shapely.geometry import LineString, Point
 from shapely.geometry import Polygon as ShapelyPolygon
 
-from companion.geodesy import horizontal_to_enu, to_enu
-from companion.service import PassStatus, plan_once
+from companion.geo.geodesy import horizontal_to_enu, to_enu
+from companion.service.service import PassStatus, plan_once
 from companion.sim import SimConfig, SimVehicle
-from service_fixtures import demo_plan, fast_config, free_udp_port, ground_station_for, polyline_enu  # noqa: F401
 
 SPAN_M = 5.0
 TOL_M = 0.05  # float32 altitudes and the 1e-7 degree grid of MISSION_ITEM_INT
@@ -36,7 +36,7 @@ def zones_enu(fence, home):
         it = fence[i]
         if it.command in (5001, 5002):
             n = int(it.params[0])
-            run = fence[i:i + n]
+            run = fence[i : i + n]
             e, nn = horizontal_to_enu([v.lat_deg for v in run], [v.lon_deg for v in run], home)
             poly = ShapelyPolygon(list(zip(e, nn)))
             (incl if it.command == 5001 else excl).append(poly)
@@ -110,25 +110,36 @@ async def test_planned_mission_keeps_the_margin_and_flies_clear(profile, tmp_pat
     for (sa, a), (sb, b) in zip(points, points[1:]):
         seg = LineString([a[:2], b[:2]]) if math.dist(a[:2], b[:2]) > 1e-6 else Point(a[:2])
         for k, zone in enumerate(excl):
-            assert seg.distance(zone) >= margin - TOL_M, f"segment seq {sa}->{sb} within {margin} m of zone {k}"
+            assert seg.distance(zone) >= margin - TOL_M, (
+                f"segment seq {sa}->{sb} within {margin} m of zone {k}"
+            )
         for zone in incl:
-            assert zone.contains(seg) and zone.exterior.distance(seg) >= margin - TOL_M, \
+            assert zone.contains(seg) and zone.exterior.distance(seg) >= margin - TOL_M, (
                 f"segment seq {sa}->{sb} leaves the inclusion fence's margin"
+            )
 
     # Every non-position item survived, in order.
     def non_position(items):
         return [(it.command, it.params) for it in items[1:] if not it.is_position]
+
     assert non_position(got) == non_position(plan.mission)
-    originals = [(round(it.lat_deg, 6), round(it.lon_deg, 6), it.command) for it in plan.mission[1:] if it.is_position]
+    originals = [
+        (round(it.lat_deg, 6), round(it.lon_deg, 6), it.command) for it in plan.mission[1:] if it.is_position
+    ]
     kept = [(round(it.lat_deg, 6), round(it.lon_deg, 6), it.command) for it in got[1:] if it.is_position]
     it_kept = iter(kept)
-    assert all(any(o == k for k in it_kept) for o in originals), "an original position item is missing or reordered"
+    assert all(any(o == k for k in it_kept) for o in originals), (
+        "an original position item is missing or reordered"
+    )
 
     # Corners at planned waypoints: the circle through each planned waypoint and its neighbours on the
     # ground track has at least radius R1. Neighbours are taken at least SPAN_M away, as waypoints a metre
     # apart carry the 1e-7 degree (1 cm) grid of MISSION_ITEM_INT, which bends a circle through them.
-    planned_seqs = {it.seq for it in got[1:] if it.is_position and
-                    (round(it.lat_deg, 6), round(it.lon_deg, 6), it.command) not in set(originals)}
+    planned_seqs = {
+        it.seq
+        for it in got[1:]
+        if it.is_position and (round(it.lat_deg, 6), round(it.lon_deg, 6), it.command) not in set(originals)
+    }
     assert planned_seqs, "nothing was planned around the zones"
     if profile == "plane":
         assert len(without_leads(points)) < len(points), "the plane's corners have no lead points"
@@ -137,12 +148,26 @@ async def test_planned_mission_keeps_the_margin_and_flies_clear(profile, tmp_pat
     for i, (seq, _) in enumerate(points):
         if seq not in planned_seqs:
             continue
-        j = next((j for j in range(i - 1, -1, -1) if math.dist(xy[j], xy[i]) >= SPAN_M
-                  or points[j][0] not in planned_seqs), 0)
-        k = next((k for k in range(i + 1, len(xy)) if math.dist(xy[k], xy[i]) >= SPAN_M
-                  or points[k][0] not in planned_seqs), len(xy) - 1)
+        j = next(
+            (
+                j
+                for j in range(i - 1, -1, -1)
+                if math.dist(xy[j], xy[i]) >= SPAN_M or points[j][0] not in planned_seqs
+            ),
+            0,
+        )
+        k = next(
+            (
+                k
+                for k in range(i + 1, len(xy))
+                if math.dist(xy[k], xy[i]) >= SPAN_M or points[k][0] not in planned_seqs
+            ),
+            len(xy) - 1,
+        )
         radius = circumradius(xy[j], xy[i], xy[k])
-        assert radius >= r1 * 0.98 - 0.5, f"corner at planned seq {seq}: radius {radius:.1f} m < R1 {r1:.1f} m"
+        assert radius >= r1 * 0.98 - 0.5, (
+            f"corner at planned seq {seq}: radius {radius:.1f} m < R1 {r1:.1f} m"
+        )
 
     # The simulated vehicle flies it and its track never enters a zone.
     lla = np.array([(p.lat_deg, p.lon_deg, p.alt_m) for p in track])
@@ -157,5 +182,6 @@ async def test_planned_mission_keeps_the_margin_and_flies_clear(profile, tmp_pat
     # copter within its acceptance radius (it turns for the next waypoint that far before each one).
     allowance = 0.0 if profile == "plane" else sim.limits().accept_radius_m
     least = track_clearance_m(xy, excl, incl)
-    assert least >= margin - allowance - TOL_M, \
+    assert least >= margin - allowance - TOL_M, (
         f"{profile}: flown track comes within {least:.2f} m of a zone (margin {margin} m, allowance {allowance} m)"
+    )

@@ -7,11 +7,13 @@ backup file exists and the vehicle's mission is one of the two, item by item.
 
 from __future__ import annotations
 
-from companion.mavlink.items import MISSION
-from companion.mavlink.mission import MissionType, plans_equal
-from companion.service import PassStatus, plan_once
-from companion.sim import Faults, SimConfig, SimVehicle
 from service_fixtures import demo_plan, fast_config, free_udp_port
+
+from companion.mavlink.items import MISSION
+from companion.mavlink.mission import MissionType
+from companion.service.service import PassStatus, plan_once
+from companion.sim import Faults, SimConfig, SimVehicle
+from companion.transfer.compare import plans_equal
 
 
 async def start(tmp_path, faults: Faults | None = None):
@@ -25,8 +27,9 @@ async def start(tmp_path, faults: Faults | None = None):
 
 
 def holds(sim: SimVehicle, items) -> bool:
-    return plans_equal(list(items), sim.mission, MissionType.MISSION, None) or \
-        (len(items) == len(sim.mission) and all(a.same_as(b) for a, b in zip(list(items)[1:], sim.mission[1:])))
+    return plans_equal(list(items), sim.mission, MissionType.MISSION, None) or (
+        len(items) == len(sim.mission) and all(a.same_as(b) for a, b in zip(list(items)[1:], sim.mission[1:]))
+    )
 
 
 def check_ending(result, plan, sim) -> None:

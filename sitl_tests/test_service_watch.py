@@ -6,13 +6,13 @@ import asyncio
 from dataclasses import replace
 
 import pytest
+from service_fixtures import demo_plan, fast_config, free_udp_port, ground_station_for, polyline_enu  # noqa: F401
 from shapely.geometry import LineString, Point
 
-from companion.geodesy import horizontal_to_enu
+from companion.geo.geodesy import horizontal_to_enu
 from companion.mavlink.items import MissionItem
-from companion.service import PassStatus, Service
+from companion.service.service import PassStatus, Service
 from companion.sim import SimConfig, SimVehicle
-from service_fixtures import demo_plan, fast_config, free_udp_port, ground_station_for, polyline_enu  # noqa: F401
 
 
 async def wait_for(cond, timeout_s: float = 20.0) -> None:
@@ -44,8 +44,15 @@ async def test_fence_change_replans_once_own_upload_never(use_plan_ids, tmp_path
         # The operator adds a circle on the first survey lane (y = 200 m, x 200..1400 m).
         lat, lon = plan.mission[3].lat_deg, plan.mission[3].lon_deg
         lat5, lon5 = plan.mission[5].lat_deg, plan.mission[5].lon_deg
-        circle = MissionItem(0, 5004, frame=0, params=(40.0, 0, 0, 0), lat_deg=(lat + lat5) / 2,
-                             lon_deg=(lon + lon5) / 2, mission_type=1)
+        circle = MissionItem(
+            0,
+            5004,
+            frame=0,
+            params=(40.0, 0, 0, 0),
+            lat_deg=(lat + lat5) / 2,
+            lon_deg=(lon + lon5) / 2,
+            mission_type=1,
+        )
         new_fence = list(plan.fence) + [circle]
         await gs.upload_fence(new_fence)
         await wait_for(lambda: len(service.passes) == 2)
@@ -67,4 +74,6 @@ async def test_fence_change_replans_once_own_upload_never(use_plan_ids, tmp_path
         if a[:2] != b[:2]:
             assert LineString([a[:2], b[:2]]).distance(zone) >= 5.0 - 0.05
     assert sum(1 for it in mission if it.is_position) > sum(1 for it in plan.mission if it.is_position)
-    assert sum(1 for it in mission if not it.is_position) == sum(1 for it in plan.mission if not it.is_position)
+    assert sum(1 for it in mission if not it.is_position) == sum(
+        1 for it in plan.mission if not it.is_position
+    )

@@ -14,21 +14,37 @@ from planner.baselines.astar import grid_search
 from planner.baselines.grid import move_free, neighbour_offsets, rasterise
 from planner.baselines.visgraph import available as visgraph_available
 from planner.collision import CollisionWorld
-from planner.obstacles import Circle
-from planner.plan import methods, plan
+from planner.planning import methods, plan
 from planner.result import PlanResult, Status
 from planner.scene import Scene
+from planner.shapes import Circle
 
 
 def scene_2d(obstacles, start=(1, 1), goal=(9, 9), size=10, clearance=0.0) -> Scene:
-    return Scene.from_dict({"format": 1, "dim": 2, "bounds": {"min": [0, 0], "max": [size, size]},
-                            "start": list(start), "goal": list(goal), "vehicle": {"clearance": clearance},
-                            "obstacles": obstacles})
+    return Scene.from_dict(
+        {
+            "format": 1,
+            "dim": 2,
+            "bounds": {"min": [0, 0], "max": [size, size]},
+            "start": list(start),
+            "goal": list(goal),
+            "vehicle": {"clearance": clearance},
+            "obstacles": obstacles,
+        }
+    )
 
 
 def scene_3d(obstacles, start=(1, 1, 1), goal=(9, 9, 4), size=(10, 10, 5)) -> Scene:
-    return Scene.from_dict({"format": 1, "dim": 3, "bounds": {"min": [0, 0, 0], "max": list(size)},
-                            "start": list(start), "goal": list(goal), "obstacles": obstacles})
+    return Scene.from_dict(
+        {
+            "format": 1,
+            "dim": 3,
+            "bounds": {"min": [0, 0, 0], "max": list(size)},
+            "start": list(start),
+            "goal": list(goal),
+            "obstacles": obstacles,
+        }
+    )
 
 
 def rect(cx, cy, w, h) -> dict:
@@ -85,11 +101,14 @@ def test_astar_26_connected_hand_length():
     assert result.length == pytest.approx(math.sqrt(3) + math.sqrt(2) + 1)
 
 
-@pytest.mark.parametrize("obstacles", [
-    [rect(5, 4, 1.2, 6.5), rect(3, 7.5, 4, 1)],
-    [rect(2.5, 5, 0.2, 8), rect(6.5, 5, 0.3, 8.2)],  # walls thinner than a cell, between lattice nodes
-    [{"type": "circle", "center": [5, 5], "radius": 2.3}, rect(8, 3, 1, 4)],
-])
+@pytest.mark.parametrize(
+    "obstacles",
+    [
+        [rect(5, 4, 1.2, 6.5), rect(3, 7.5, 4, 1)],
+        [rect(2.5, 5, 0.2, 8), rect(6.5, 5, 0.3, 8.2)],  # walls thinner than a cell, between lattice nodes
+        [{"type": "circle", "center": [5, 5], "radius": 2.3}, rect(8, 3, 1, 4)],
+    ],
+)
 def test_astar_is_optimal_on_its_grid(obstacles):
     scene = scene_2d(obstacles, start=(0, 0), goal=(9, 9))
     grid = rasterise(scene, 1.0)
@@ -149,7 +168,9 @@ def test_apf_u_trap_is_a_local_minimum():
 
 
 def test_apf_in_3d():
-    scene = scene_3d([{"type": "sphere", "center": [5, 5.4, 2.5], "radius": 1.5}], start=(1, 1, 2), goal=(9, 9, 3))
+    scene = scene_3d(
+        [{"type": "sphere", "center": [5, 5.4, 2.5], "radius": 1.5}], start=(1, 1, 2), goal=(9, 9, 3)
+    )
     result = apf(scene)
     assert result.ok, result.reason
     assert CollisionWorld.from_scene(scene).path_free(result.path)
@@ -186,7 +207,9 @@ def test_visgraph_exact_around_a_square():
 
 @pytest.mark.skipif(not visgraph_available(), reason="extremitypathfinder/shapely not installed")
 def test_visgraph_circle_approximation_is_circumscribed_and_close():
-    scene = scene_2d([{"type": "circle", "center": [5, 5], "radius": 2}], start=(1, 5), goal=(9, 5), clearance=0.5)
+    scene = scene_2d(
+        [{"type": "circle", "center": [5, 5], "radius": 2}], start=(1, 5), goal=(9, 5), clearance=0.5
+    )
     result = visgraph(scene)
     assert result.ok and CollisionWorld.from_scene(scene).path_free(result.path)
     r, d = 2.5, 4.0
@@ -212,10 +235,17 @@ def test_certify_turns_a_colliding_path_into_invalid():
     assert certify(wrong_end, scene).status is Status.INVALID
 
 
-@pytest.mark.parametrize("method, options", [
-    (astar, {}), (apf, {}), (ga, {"population": 20, "generations": 10}),
-    pytest.param(visgraph, {}, marks=pytest.mark.skipif(not visgraph_available(), reason="not installed")),
-])
+@pytest.mark.parametrize(
+    "method, options",
+    [
+        (astar, {}),
+        (apf, {}),
+        (ga, {"population": 20, "generations": 10}),
+        pytest.param(
+            visgraph, {}, marks=pytest.mark.skipif(not visgraph_available(), reason="not installed")
+        ),
+    ],
+)
 def test_each_baseline_reports_a_path_the_world_refuses_as_invalid(method, options):
     # The certifying world holds an obstacle the planner was not shown.
     scene = scene_2d([])

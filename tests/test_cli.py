@@ -6,7 +6,7 @@ import json
 import math
 from pathlib import Path
 
-from planner.bench import BenchRow, format_table, run
+from planner.bench.bench import BenchRow, format_table, run
 from planner.cli import main
 
 DATA = Path(__file__).resolve().parents[1] / "planner" / "data"
@@ -15,8 +15,18 @@ FIG9 = DATA / "fig9-rectangles.json"
 
 def _write(tmp_path, obstacles, name="s.json", goal=(25, 25)):
     f = tmp_path / name
-    f.write_text(json.dumps({"format": 1, "dim": 2, "bounds": {"min": [0, 0], "max": [50, 50]},
-                             "start": [1, 1], "goal": list(goal), "obstacles": obstacles}))
+    f.write_text(
+        json.dumps(
+            {
+                "format": 1,
+                "dim": 2,
+                "bounds": {"min": [0, 0], "max": [50, 50]},
+                "start": [1, 1],
+                "goal": list(goal),
+                "obstacles": obstacles,
+            }
+        )
+    )
     return f
 
 
@@ -34,8 +44,10 @@ def test_plan_paper_human_summary(capsys):
 
 
 def test_unreachable_exits_1(tmp_path, capsys):
-    ring = [{"type": "circle", "center": [25 + 6 * math.cos(a), 25 + 6 * math.sin(a)], "radius": 2.5}
-            for a in [2 * math.pi * i / 12 for i in range(12)]]
+    ring = [
+        {"type": "circle", "center": [25 + 6 * math.cos(a), 25 + 6 * math.sin(a)], "radius": 2.5}
+        for a in [2 * math.pi * i / 12 for i in range(12)]
+    ]
     assert main(["plan", str(_write(tmp_path, ring)), "--json"]) == 1
     out = json.loads(capsys.readouterr().out)
     assert out["status"] == "unreachable" and out["reason"]

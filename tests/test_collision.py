@@ -11,7 +11,7 @@ from shapely.geometry import LineString, Point
 from shapely.geometry import Polygon as ShapelyPolygon
 
 from planner.collision import CollisionWorld
-from planner.obstacles import Box, Circle, Cone, Cylinder, Ellipse, Ellipsoid, Polygon, Prism, Rectangle, Sphere
+from planner.shapes import Box, Circle, Cone, Cylinder, Ellipse, Ellipsoid, Polygon, Prism, Rectangle, Sphere
 
 
 def shapely_shape(o):
@@ -70,7 +70,10 @@ def test_2d_segment_checks_match_shapely(a, b, clearance):
         assert hit is not None
         # The entry point is at the clearance from the hit obstacle, and nothing is entered earlier.
         entry = Point(hit.point)
-        assert shapely_shape(SHAPES_2D[hit.index]).distance(entry) == pytest.approx(clearance, abs=2e-3) or hit.t == 0.0
+        assert (
+            shapely_shape(SHAPES_2D[hit.index]).distance(entry) == pytest.approx(clearance, abs=2e-3)
+            or hit.t == 0.0
+        )
         before = LineString([a, hit.point]) if hit.t > 1e-9 else Point(a)
         assert all(shapely_shape(o).distance(before) >= clearance - 2e-3 for o in SHAPES_2D) or hit.t == 0.0
 
@@ -126,7 +129,9 @@ def test_3d_signed_distance_hand_cases():
 def test_bounds_and_points():
     from planner.scene import Bounds
 
-    world = CollisionWorld([Circle((5.0, 5.0), 1.0)], clearance=0.5, dim=2, bounds=Bounds((0.0, 0.0), (10.0, 10.0)))
+    world = CollisionWorld(
+        [Circle((5.0, 5.0), 1.0)], clearance=0.5, dim=2, bounds=Bounds((0.0, 0.0), (10.0, 10.0))
+    )
     assert world.point_free((1, 1))
     assert not world.point_free((5, 6.4))  # 1.4 from the centre: inside r + clearance
     assert world.point_free((5, 6.6))
@@ -142,7 +147,7 @@ def test_bounds_and_points():
 def test_box_and_prism_entries_are_exact_on_rounded_edges_and_corners():
     """The closed-form entry into a box or prism grown by a margin: the distance there is the margin,
     and no earlier point of the segment comes closer (dense signed distances, not fcl)."""
-    from planner.obstacles import Box, Prism
+    from planner.shapes import Box, Prism
 
     rng = np.random.default_rng(2)
     hits = 0
@@ -151,7 +156,10 @@ def test_box_and_prism_entries_are_exact_on_rounded_edges_and_corners():
             o = Box(tuple(rng.uniform(-1, 1, 3)), tuple(rng.uniform(0.5, 3, 3)), float(rng.uniform(0, 90)))
         else:
             r = rng.uniform(1, 3)
-            o = Prism(((0.0, 0.0), (r, 0.3 * r), (0.2 * r, r)), (float(rng.uniform(-1, 0)), float(rng.uniform(0.5, 2))))
+            o = Prism(
+                ((0.0, 0.0), (r, 0.3 * r), (0.2 * r, r)),
+                (float(rng.uniform(-1, 0)), float(rng.uniform(0.5, 2))),
+            )
         m = float(rng.choice([0.1, 0.5, 1.0]))
         a, b = rng.uniform(-5, 5, 3), rng.uniform(-5, 5, 3)
         t = o.segment_entry(a, b, m)

@@ -7,11 +7,14 @@ import pytest
 from companion.cli import parse_args
 
 
-@pytest.mark.parametrize("argv", [
-    ["mission", "upload", "--connect", "udpout:127.0.0.1:1", "m.plan"],
-    ["mission", "upload", "m.plan", "--connect", "udpout:127.0.0.1:1"],
-    ["mission", "--connect", "udpout:127.0.0.1:1", "upload", "m.plan"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["mission", "upload", "--connect", "udpout:127.0.0.1:1", "m.plan"],
+        ["mission", "upload", "m.plan", "--connect", "udpout:127.0.0.1:1"],
+        ["mission", "--connect", "udpout:127.0.0.1:1", "upload", "m.plan"],
+    ],
+)
 def test_file_is_taken_wherever_it_stands(argv):
     args = parse_args(argv)
     assert args.action == "upload" and args.file == Path("m.plan")

@@ -6,8 +6,14 @@ import argparse
 
 import pytest
 
-from companion.config import (ConfigError, ServiceConfig, add_config_arguments, config_from_args, config_from_dict,
-                              load_config)
+from companion.service.config import (
+    ConfigError,
+    ServiceConfig,
+    add_config_arguments,
+    config_from_args,
+    config_from_dict,
+    load_config,
+)
 
 
 def test_defaults_work_without_a_file():
@@ -19,8 +25,10 @@ def test_defaults_work_without_a_file():
 
 def test_file_overrides_only_what_it_names(tmp_path):
     f = tmp_path / "geoplan.toml"
-    f.write_text('log_level = "debug"\n[connection]\nurl = "/dev/ttyAMA0,921600"\n[planning]\nmargin_m = 8\n'
-                 '[limits]\nr1_m = 35.5\n[watch]\nuse_plan_ids = false\n[backup]\ndir = "/tmp/b"\n')
+    f.write_text(
+        'log_level = "debug"\n[connection]\nurl = "/dev/ttyAMA0,921600"\n[planning]\nmargin_m = 8\n'
+        '[limits]\nr1_m = 35.5\n[watch]\nuse_plan_ids = false\n[backup]\ndir = "/tmp/b"\n'
+    )
     cfg = load_config(f)
     assert cfg.connection.url == "/dev/ttyAMA0,921600"
     assert cfg.connection.system_id == 1
@@ -31,17 +39,20 @@ def test_file_overrides_only_what_it_names(tmp_path):
     assert cfg.log_level == "DEBUG"
 
 
-@pytest.mark.parametrize("doc, key", [
-    ({"conection": {}}, "conection"),
-    ({"connection": {"ulr": "x"}}, "connection.ulr"),
-    ({"connection": {"system_id": "one"}}, "connection.system_id"),
-    ({"connection": {"component_id": 0}}, "connection.component_id"),
-    ({"planning": {"margin_m": -1}}, "planning.margin_m"),
-    ({"planning": {"margin_m": True}}, "planning.margin_m"),
-    ({"watch": {"use_plan_ids": 1}}, "watch.use_plan_ids"),
-    ({"upload": {"attempts": 0}}, "upload.attempts"),
-    ({"log_level": "LOUD"}, "log_level"),
-])
+@pytest.mark.parametrize(
+    "doc, key",
+    [
+        ({"conection": {}}, "conection"),
+        ({"connection": {"ulr": "x"}}, "connection.ulr"),
+        ({"connection": {"system_id": "one"}}, "connection.system_id"),
+        ({"connection": {"component_id": 0}}, "connection.component_id"),
+        ({"planning": {"margin_m": -1}}, "planning.margin_m"),
+        ({"planning": {"margin_m": True}}, "planning.margin_m"),
+        ({"watch": {"use_plan_ids": 1}}, "watch.use_plan_ids"),
+        ({"upload": {"attempts": 0}}, "upload.attempts"),
+        ({"log_level": "LOUD"}, "log_level"),
+    ],
+)
 def test_bad_values_name_the_key(doc, key):
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         config_from_dict(doc)
@@ -70,7 +81,9 @@ def test_flags_override_the_file(tmp_path):
     f.write_text('[connection]\nurl = "udpin:0.0.0.0:14550"\n[planning]\nmargin_m = 8\n')
     parser = argparse.ArgumentParser()
     add_config_arguments(parser)
-    args = parser.parse_args(["--config", str(f), "--connect", "tcp:127.0.0.1:5760", "--r2", "40", "--backup-dir", "b"])
+    args = parser.parse_args(
+        ["--config", str(f), "--connect", "tcp:127.0.0.1:5760", "--r2", "40", "--backup-dir", "b"]
+    )
     cfg = config_from_args(args)
     assert cfg.connection.url == "tcp:127.0.0.1:5760"
     assert cfg.planning.margin_m == 8.0

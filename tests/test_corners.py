@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from planner.collision import CollisionWorld
 from planner.corners import FlyablePath, TurnFailure, make_flyable
-from planner.obstacles import Box, Circle, Rectangle
+from planner.shapes import Box, Circle, Rectangle
 
 
 def circumradius(a, b, c) -> float:
@@ -18,18 +18,19 @@ def circumradius(a, b, c) -> float:
 
 def curvature_radii(pts: np.ndarray) -> tuple[float, float]:
     """Smallest circumradius of consecutive waypoints: ground track, and profile (horizontal distance, z)."""
-    h = min((circumradius(*pts[i:i + 3, :2]) for i in range(len(pts) - 2)), default=np.inf)
+    h = min((circumradius(*pts[i : i + 3, :2]) for i in range(len(pts) - 2)), default=np.inf)
     if pts.shape[1] == 2:
         return h, np.inf
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1))])
     q = np.column_stack([s, pts[:, 2]])
-    v = min((circumradius(*q[i:i + 3]) for i in range(len(q) - 2)), default=np.inf)
+    v = min((circumradius(*q[i : i + 3]) for i in range(len(q) - 2)), default=np.inf)
     return h, v
 
 
 def analytic_clearance(obstacles, pts: np.ndarray) -> float:
-    dense = np.concatenate([pts[i] + np.linspace(0, 1, 30)[:, None] * (pts[i + 1] - pts[i])
-                            for i in range(len(pts) - 1)])
+    dense = np.concatenate(
+        [pts[i] + np.linspace(0, 1, 30)[:, None] * (pts[i + 1] - pts[i]) for i in range(len(pts) - 1)]
+    )
     return min(float(o.signed_distance(dense).min()) for o in obstacles)
 
 
@@ -85,8 +86,11 @@ def test_vertical_arcs_in_3d():
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.lists(st.tuples(st.floats(0, 60), st.floats(0, 60), st.floats(0, 8)), min_size=3, max_size=6),
-       st.floats(0.5, 3.0), st.floats(0.3, 2.0))
+@given(
+    st.lists(st.tuples(st.floats(0, 60), st.floats(0, 60), st.floats(0, 8)), min_size=3, max_size=6),
+    st.floats(0.5, 3.0),
+    st.floats(0.3, 2.0),
+)
 def test_flyable_paths_meet_curvature_bounds(points, r1, r2):
     poly = np.array(points)
     keep = [0] + [i for i in range(1, len(poly)) if np.linalg.norm(poly[i, :2] - poly[i - 1, :2]) > 1.0]
@@ -127,11 +131,14 @@ def test_sparse_waypoints_of_a_right_angle_are_its_tangent_polygon():
     h, _ = curvature_radii(sp)
     assert h >= r
     # Turning at R from line to line through the vertices flies the arc itself.
-    from planner.corners import _Fillet
-    fillet = _Fillet.build(sp, r)
+    from planner.corners.curve import Fillet
+
+    fillet = Fillet.build(sp, r)
     flown = fillet.evaluate(np.linspace(0, fillet.length, 400))
     a, b = fp.waypoints[:-1], fp.waypoints[1:]
-    t = np.clip(np.einsum("pkd,kd->pk", flown[:, None, :] - a[None], b - a) / np.sum((b - a) ** 2, axis=1), 0, 1)
+    t = np.clip(
+        np.einsum("pkd,kd->pk", flown[:, None, :] - a[None], b - a) / np.sum((b - a) ** 2, axis=1), 0, 1
+    )
     dist = np.linalg.norm(flown[:, None, :] - (a[None] + t[..., None] * (b - a)[None]), axis=2).min(axis=1)
     assert dist.max() < 0.01
     assert fillet.length == pytest.approx(fp.length, rel=1e-3)
@@ -250,17 +257,25 @@ def test_vertical_manoeuvre_into_a_roofed_tunnel_is_an_infeasible_turn():
 
 
 def test_plan_reports_infeasible_turn_for_the_narrow_passage_under_a_low_ceiling():
-    from planner.plan import plan
+    from planner.planning import plan
     from planner.result import Status
     from planner.scene import Scene
 
-    scene = Scene.from_dict({
-        "format": 1, "name": "narrow-passage", "dim": 3,
-        "bounds": {"min": [-45, -40, 0], "max": [20, 35, WALL_TOP + CLEAR - 0.2]},
-        "start": [0, -30, Z0], "goal": [-30, D / 2, Z0],
-        "vehicle": {"clearance": CLEAR, "r1": R1, "r2": R2},
-        "obstacles": [{"type": "box", "center": [-W - 30, -25, 4], "size": [60, 50, 8]},
-                      {"type": "box", "center": [-W - 30, D + 25, 4], "size": [60, 50, 8]}]})
+    scene = Scene.from_dict(
+        {
+            "format": 1,
+            "name": "narrow-passage",
+            "dim": 3,
+            "bounds": {"min": [-45, -40, 0], "max": [20, 35, WALL_TOP + CLEAR - 0.2]},
+            "start": [0, -30, Z0],
+            "goal": [-30, D / 2, Z0],
+            "vehicle": {"clearance": CLEAR, "r1": R1, "r2": R2},
+            "obstacles": [
+                {"type": "box", "center": [-W - 30, -25, 4], "size": [60, 50, 8]},
+                {"type": "box", "center": [-W - 30, D + 25, 4], "size": [60, 50, 8]},
+            ],
+        }
+    )
     r = plan(scene)
     assert r.status == Status.INFEASIBLE_TURN
     assert "corner" in r.reason and "vertical manoeuvre" in r.reason and "ceiling" in r.reason

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from planner.collision import CollisionWorld
-from planner.obstacles import Circle, Ellipse, Polygon, Rectangle
-from planner.subgoal2d import _cross, hull, polygon_candidates, tangent_indices
+from planner.shapes import Circle, Ellipse, Polygon, Rectangle
+from planner.subgoal.rules2d import _cross, hull, polygon_candidates, tangent_indices
 
 
 def _sampled_entry(obstacle, a, b, margin, n=4001):
@@ -27,8 +27,11 @@ def _sampled_entry(obstacle, a, b, margin, n=4001):
 def test_grown_ellipse_entry_matches_dense_sampling():
     rng = np.random.default_rng(7)
     for _ in range(150):
-        e = Ellipse((rng.uniform(-2, 2), rng.uniform(-2, 2)), (rng.uniform(0.2, 4), rng.uniform(0.2, 4)),
-                    rng.uniform(0, 180))
+        e = Ellipse(
+            (rng.uniform(-2, 2), rng.uniform(-2, 2)),
+            (rng.uniform(0.2, 4), rng.uniform(0.2, 4)),
+            rng.uniform(0, 180),
+        )
         margin = float(rng.choice([0.05, 0.3, 1.0, 3.0]))
         a, b = rng.uniform(-8, 8, 2), rng.uniform(-8, 8, 2)
         t = e.segment_entry(a, b, margin)
@@ -49,9 +52,14 @@ def test_grown_ellipse_entry_from_inside_and_behind():
     assert e.segment_entry(np.array([-10.0, 5.0]), np.array([10.0, 5.0]), 0.5) is None  # beside it
 
 
-SHAPES = [Rectangle((5.0, 5.0), (4.0, 2.0), 30.0), Polygon(((1.0, 1.0), (3.0, 1.5), (2.0, 3.0))),
-          Circle((2.0, 8.0), 1.5), Ellipse((8.0, 8.0), (2.0, 0.7), 40.0), Circle((6.0, 2.0), 0.8),
-          Ellipse((3.0, 5.0), (1.0, 2.5), 100.0)]
+SHAPES = [
+    Rectangle((5.0, 5.0), (4.0, 2.0), 30.0),
+    Polygon(((1.0, 1.0), (3.0, 1.5), (2.0, 3.0))),
+    Circle((2.0, 8.0), 1.5),
+    Ellipse((8.0, 8.0), (2.0, 0.7), 40.0),
+    Circle((6.0, 2.0), 0.8),
+    Ellipse((3.0, 5.0), (1.0, 2.5), 100.0),
+]
 
 
 @pytest.mark.parametrize("clearance", [0.0, 0.3, 1.0])
@@ -114,7 +122,7 @@ def _true_first_entry(world, a, b):
 
 
 def _random_world(rng, n, dim=2):
-    from planner.obstacles import Sphere
+    from planner.shapes import Sphere
 
     shapes = []
     for _ in range(n):

@@ -11,21 +11,20 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, Polygon, box
 from shapely.ops import unary_union
 
-from companion.fence import (
-    FenceError,
-    FenceLimits,
+from companion.files.plans import load_plan
+from companion.geo.fence_geometry import (
     check_simple,
     circle_sides,
     convex_decompose,
-    fence_to_world,
     inclusion_pieces,
     inscribed_polygon,
     is_convex,
 )
-from companion.geodesy import GeoPoint, enu_to_horizontal
+from companion.geo.fence_items import FenceError, FenceLimits
+from companion.geo.fence_world import fence_to_world
+from companion.geo.geodesy import GeoPoint, enu_to_horizontal
 from companion.mavlink.items import FENCE, MissionItem
-from companion.mission import leg_ends
-from companion.plans import load_plan
+from companion.planning.mission import leg_ends
 
 HOME = GeoPoint(-35.3632621, 149.1652374, 584.0)
 DEMO = Path(__file__).resolve().parents[1] / "companion" / "data" / "demo_survey.plan"
@@ -35,8 +34,18 @@ def poly_items(cmd, pts, seq0=0, count=None):
     out = []
     for k, (x, y) in enumerate(pts):
         lat, lon = enu_to_horizontal(x, y, HOME)
-        out.append(MissionItem(seq0 + k, cmd, 0, (float(count or len(pts)), 0, 0, 0), float(lat), float(lon), 0.0,
-                               mission_type=FENCE))
+        out.append(
+            MissionItem(
+                seq0 + k,
+                cmd,
+                0,
+                (float(count or len(pts)), 0, 0, 0),
+                float(lat),
+                float(lon),
+                0.0,
+                mission_type=FENCE,
+            )
+        )
     return out
 
 
@@ -47,12 +56,18 @@ def circle_item(cmd, x, y, r, seq):
 
 # ---------------------------------------------------------------- convex split, property tests
 
+
 @st.composite
 def star_polygons(draw):
     """Random simple polygons: vertices at sorted distinct angles around the origin, random radii."""
     n = draw(st.integers(3, 30))
-    angles = sorted(draw(st.lists(st.floats(0, 2 * math.pi - 1e-3), min_size=n, max_size=n,
-                                  unique_by=lambda a: round(a, 2))))
+    angles = sorted(
+        draw(
+            st.lists(
+                st.floats(0, 2 * math.pi - 1e-3), min_size=n, max_size=n, unique_by=lambda a: round(a, 2)
+            )
+        )
+    )
     radii = draw(st.lists(st.floats(5, 100), min_size=n, max_size=n))
     grid = draw(st.booleans())  # integer coordinates make collinear and axis-aligned edges likely
     pts = np.array([[r * math.cos(a), r * math.sin(a)] for a, r in zip(angles, radii)])
@@ -61,6 +76,7 @@ def star_polygons(draw):
     keep = [k for k in range(len(pts)) if not np.array_equal(pts[k], pts[k - 1])]
     pts = pts[keep]
     from hypothesis import assume
+
     assume(len(pts) >= 3)  # rounding to the grid can merge vertices
     poly = Polygon(pts)
     assume(poly.is_valid and poly.area > 1.0)
@@ -124,22 +140,32 @@ def test_inscribed_ngon_stays_inside_the_circle_and_loses_little():
 
 # ---------------------------------------------------------------- world building
 
+
 def test_world_from_mixed_fence_has_the_right_obstacles():
     items = poly_items(5001, [(-500, -500), (500, -500), (500, 500), (0, 100), (-500, 500)])
     items += poly_items(5002, [(100, 0), (200, 0), (200, 200), (150, 50), (100, 200)], seq0=5)  # non-convex
     items.append(circle_item(5004, -200, 0, 40.0, 10))
-    world = fence_to_world(items, HOME, {"FENCE_TYPE": 5, "FENCE_ALT_MAX": 120, "FENCE_MARGIN": 5}, margin_m=2)
+    world = fence_to_world(
+        items, HOME, {"FENCE_TYPE": 5, "FENCE_ALT_MAX": 120, "FENCE_MARGIN": 5}, margin_m=2
+    )
     assert world.clearance_m == 5
     assert world.bounds_max[2] == pytest.approx(115) and world.bounds_min[2] == pytest.approx(-95)
-    assert world.bounds_min[0] == pytest.approx(-510, abs=1e-3) and world.bounds_max[1] == pytest.approx(510, abs=1e-3)
+    assert world.bounds_min[0] == pytest.approx(-510, abs=1e-3) and world.bounds_max[1] == pytest.approx(
+        510, abs=1e-3
+    )
     kinds = [z.kind + ("+" if z.inclusion else "-") for z in world.zones]
     assert kinds == ["polygon+", "polygon-", "circle-"]
     excl = world.zones[1]
     assert len(excl.pieces_m) >= 2
-    assert unary_union([Polygon(p) for p in excl.pieces_m]).symmetric_difference(Polygon(excl.vertices_m)).area < 1e-6
+    assert (
+        unary_union([Polygon(p) for p in excl.pieces_m]).symmetric_difference(Polygon(excl.vertices_m)).area
+        < 1e-6
+    )
     cyl = [o for o in world.obstacles if o["type"] == "cylinder"]
     assert len(cyl) == 1 and cyl[0]["radius"] == 40.0
-    assert cyl[0]["base"][2] < world.bounds_min[2] and cyl[0]["base"][2] + cyl[0]["height"] > world.bounds_max[2]
+    assert (
+        cyl[0]["base"][2] < world.bounds_min[2] and cyl[0]["base"][2] + cyl[0]["height"] > world.bounds_max[2]
+    )
     prisms = [o for o in world.obstacles if o["type"] == "prism"]
     assert all(is_convex(np.array(o["vertices"])) for o in prisms)
     assert all(o["z"][0] < world.bounds_min[2] and o["z"][1] > world.bounds_max[2] for o in prisms)
@@ -161,8 +187,11 @@ def test_scene_dict_follows_the_scene_format():
     assert lo[0] <= -500 and hi[0] >= 900  # open world: grown around start and goal
     (ob,) = scene["obstacles"]
     assert set(ob) == {"type", "vertices", "z"} and ob["type"] == "prism"
-    assert np.allclose(sorted(map(tuple, np.round(ob["vertices"], 3))), [(100, 0), (100, 100), (200, 0), (200, 100)],
-                       atol=1e-3)
+    assert np.allclose(
+        sorted(map(tuple, np.round(ob["vertices"], 3))),
+        [(100, 0), (100, 100), (200, 0), (200, 100)],
+        atol=1e-3,
+    )
 
 
 def test_altitude_limits_follow_fence_type_bits():
@@ -183,7 +212,9 @@ def test_altitude_limits_follow_fence_type_bits():
 
 
 def test_violation_names_the_zone():
-    items = poly_items(5002, [(100, 0), (200, 0), (200, 100), (100, 100)]) + [circle_item(5004, -200, 0, 40.0, 4)]
+    items = poly_items(5002, [(100, 0), (200, 0), (200, 100), (100, 100)]) + [
+        circle_item(5004, -200, 0, 40.0, 4)
+    ]
     world = fence_to_world(items, HOME, margin_m=10.0)
     assert world.violation([150, 50, 30]).startswith("inside exclusion polygon (seq 0)")
     assert world.violation([95, 50, 30]) is not None  # within the clearance
@@ -196,26 +227,57 @@ def test_violation_names_the_zone():
 SQUARE = [(0, 0), (100, 0), (100, 100), (0, 100)]
 
 
-@pytest.mark.parametrize("build,seq,rule", [
-    (lambda: poly_items(5002, SQUARE, count=5), 0, "vertex count does not match its run"),
-    (lambda: poly_items(5002, SQUARE)[:3] + poly_items(5001, [(5, 5)], seq0=3, count=4), 3,
-     "vertex count does not match its run"),
-    (lambda: [it if it.seq != 2 else replace(it, params=(3.0, 0, 0, 0)) for it in poly_items(5002, SQUARE)],
-     2, "vertex count does not match its run"),
-    (lambda: poly_items(5002, [(0, 0), (100, 0)]), 0, "fewer than 3 vertices"),
-    (lambda: poly_items(5002, [(0, 0), (100, 100), (100, 0), (0, 100)]), 0, "self-intersecting"),
-    (lambda: poly_items(5002, [(0, 0), (100, 0), (50, 0), (50, 50)]), None, "self-intersecting"),
-    (lambda: poly_items(5002, [(0, 0), (100, 0), (100, 100), (0, 0.0000001), (0, 100)]), None, "repeats the vertex"),
-    (lambda: [circle_item(5004, 0, 0, 0.0, 0)], 0, "radius"),
-    (lambda: [circle_item(5003, 0, 0, -5.0, 0)], 0, "radius"),
-    (lambda: [circle_item(5004, 0, 0, math.nan, 0)], 0, "radius"),
-    (lambda: poly_items(5002, SQUARE)[:3] + [MissionItem(3, 5002, 0, (4.0, 0, 0, 0), math.nan, 149.0,
-                                                         mission_type=FENCE)], 3, "NaN"),
-    (lambda: [MissionItem(0, 5004, 0, (10.0, 0, 0, 0), -35.0, 190.0, mission_type=FENCE)], 0, "out of range"),
-    (lambda: poly_items(5002, SQUARE) + [MissionItem(4, 16, 0, (0, 0, 0, 0), -35.0, 149.0, mission_type=FENCE)], 4,
-     "unknown fence command 16"),
-    (lambda: poly_items(5002, SQUARE, count=2.5), 0, "not a positive integer"),
-])
+@pytest.mark.parametrize(
+    "build,seq,rule",
+    [
+        (lambda: poly_items(5002, SQUARE, count=5), 0, "vertex count does not match its run"),
+        (
+            lambda: poly_items(5002, SQUARE)[:3] + poly_items(5001, [(5, 5)], seq0=3, count=4),
+            3,
+            "vertex count does not match its run",
+        ),
+        (
+            lambda: [
+                it if it.seq != 2 else replace(it, params=(3.0, 0, 0, 0)) for it in poly_items(5002, SQUARE)
+            ],
+            2,
+            "vertex count does not match its run",
+        ),
+        (lambda: poly_items(5002, [(0, 0), (100, 0)]), 0, "fewer than 3 vertices"),
+        (lambda: poly_items(5002, [(0, 0), (100, 100), (100, 0), (0, 100)]), 0, "self-intersecting"),
+        (lambda: poly_items(5002, [(0, 0), (100, 0), (50, 0), (50, 50)]), None, "self-intersecting"),
+        (
+            lambda: poly_items(5002, [(0, 0), (100, 0), (100, 100), (0, 0.0000001), (0, 100)]),
+            None,
+            "repeats the vertex",
+        ),
+        (lambda: [circle_item(5004, 0, 0, 0.0, 0)], 0, "radius"),
+        (lambda: [circle_item(5003, 0, 0, -5.0, 0)], 0, "radius"),
+        (lambda: [circle_item(5004, 0, 0, math.nan, 0)], 0, "radius"),
+        (
+            lambda: (
+                poly_items(5002, SQUARE)[:3]
+                + [MissionItem(3, 5002, 0, (4.0, 0, 0, 0), math.nan, 149.0, mission_type=FENCE)]
+            ),
+            3,
+            "NaN",
+        ),
+        (
+            lambda: [MissionItem(0, 5004, 0, (10.0, 0, 0, 0), -35.0, 190.0, mission_type=FENCE)],
+            0,
+            "out of range",
+        ),
+        (
+            lambda: (
+                poly_items(5002, SQUARE)
+                + [MissionItem(4, 16, 0, (0, 0, 0, 0), -35.0, 149.0, mission_type=FENCE)]
+            ),
+            4,
+            "unknown fence command 16",
+        ),
+        (lambda: poly_items(5002, SQUARE, count=2.5), 0, "not a positive integer"),
+    ],
+)
 def test_every_fence_rule_names_the_seq(build, seq, rule):
     with pytest.raises(FenceError, match=rule) as info:
         fence_to_world(build(), HOME)
@@ -224,7 +286,9 @@ def test_every_fence_rule_names_the_seq(build, seq, rule):
 
 
 def test_bowtie_names_its_crossing_edges():
-    with pytest.raises(FenceError, match=r"fence item seq 0: polygon \(from seq 0\) is self-intersecting: edge seq 0-1"):
+    with pytest.raises(
+        FenceError, match=r"fence item seq 0: polygon \(from seq 0\) is self-intersecting: edge seq 0-1"
+    ):
         check_simple(np.array([(0, 0), (100, 100), (100, 0), (0, 100)], dtype=float), [0, 1, 2, 3])
 
 
@@ -242,6 +306,7 @@ def test_disjoint_inclusion_fences_are_refused():
 
 # ---------------------------------------------------------------- the bundled demo
 
+
 def test_demo_leg_ends_are_clear_and_straight_legs_cross_zones():
     plan = load_plan(DEMO)
     margin = 20.0
@@ -251,24 +316,30 @@ def test_demo_leg_ends_are_clear_and_straight_legs_cross_zones():
     zones = [z for z in world.zones if not z.inclusion]
     assert sum(z.kind == "polygon" for z in zones) >= 3 and sum(z.kind == "circle" for z in zones) >= 2
     assert any(not is_convex(np.array(z.vertices_m)) for z in zones if z.kind == "polygon")
-    shapes = [Polygon(z.vertices_m) if z.kind == "polygon" else Point(z.center_m).buffer(z.radius_m, 256)
-              for z in zones]
+    shapes = [
+        Polygon(z.vertices_m) if z.kind == "polygon" else Point(z.center_m).buffer(z.radius_m, 256)
+        for z in zones
+    ]
     (incl,) = [Polygon(z.vertices_m) for z in world.zones if z.inclusion]
     for p in ends.values():
         assert world.violation(p) is None
         assert all(s.distance(Point(p[:2])) > margin for s in shapes)  # independent check
         assert incl.exterior.distance(Point(p[:2])) > 150 and incl.contains(Point(p[:2]))
     pts = [(0.0, 0.0)] + [ends[k][:2] for k in sorted(ends)]
-    crossing = [k for k in range(len(pts) - 1) if any(LineString(pts[k:k + 2]).intersects(s) for s in shapes)]
+    crossing = [
+        k for k in range(len(pts) - 1) if any(LineString(pts[k : k + 2]).intersects(s) for s in shapes)
+    ]
     assert len(crossing) >= 4
 
 
-@pytest.mark.parametrize("margin", [5.0, 38.75, 40.0, 42.1875])  # the fence's, the plane's widened one, retries
+@pytest.mark.parametrize(
+    "margin", [5.0, 38.75, 40.0, 42.1875]
+)  # the fence's, the plane's widened one, retries
 def test_every_demo_leg_plans_at_each_clearance_the_service_tries(margin):
     """The sub-goal search solves every leg of the demo at exactly the clearances leg_planner asks for
     (it once reported the goal enclosed at 5 + 33.75 m on the two long survey legs)."""
-    from companion.leg_planner import plan_leg
-    from companion.mission import LegFailure
+    from companion.planning.leg_planner import plan_leg
+    from companion.planning.mission import LegFailure
 
     plan = load_plan(DEMO)
     world = fence_to_world(plan.fence, plan.home, FenceLimits(alt_max_m=150.0, margin_m=margin))

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from companion.geodesy import (
+from companion.geo.geodesy import (
     WGS84_A_M,
     WGS84_E2,
     GeodesyError,
@@ -52,8 +52,11 @@ def test_small_step_north_matches_the_meridian_radius():
 
 @settings(max_examples=200, deadline=None)
 @given(
-    st.floats(-20_000, 20_000), st.floats(-20_000, 20_000), st.floats(-500, 3000),
-    st.floats(-80, 80), st.floats(-179, 179),
+    st.floats(-20_000, 20_000),
+    st.floats(-20_000, 20_000),
+    st.floats(-500, 3000),
+    st.floats(-80, 80),
+    st.floats(-179, 179),
 )
 def test_enu_round_trip_is_sub_millimetre(x, y, z, lat0, lon0):
     home = GeoPoint(lat0, lon0, 100.0)

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from planner.ifds import IfdsParams, modulated_velocity, streamline
-from planner.obstacles import Sphere
+from planner.baselines.ifds import IfdsParams, modulated_velocity, streamline
+from planner.shapes import Sphere
 
 
 def test_flow_is_straight_without_obstacles():

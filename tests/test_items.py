@@ -6,8 +6,14 @@ from companion.mavlink.items import MissionItem, renumber
 
 
 def test_global_item_round_trips_through_mission_item_int():
-    item = MissionItem(seq=3, command=mavlink.MAV_CMD_NAV_WAYPOINT, params=(5.0, 2.0, 0.0, 90.0),
-                       lat_deg=-35.3632621, lon_deg=149.1652374, alt_m=42.5)
+    item = MissionItem(
+        seq=3,
+        command=mavlink.MAV_CMD_NAV_WAYPOINT,
+        params=(5.0, 2.0, 0.0, 90.0),
+        lat_deg=-35.3632621,
+        lon_deg=149.1652374,
+        alt_m=42.5,
+    )
     msg = item.to_msg(1, 1)
     assert msg.x == -353632621 and msg.y == 1491652374
     back = MissionItem.from_msg(msg)
@@ -16,8 +22,14 @@ def test_global_item_round_trips_through_mission_item_int():
 
 
 def test_local_frame_is_not_scaled():
-    item = MissionItem(seq=0, command=mavlink.MAV_CMD_NAV_WAYPOINT, frame=mavlink.MAV_FRAME_LOCAL_ENU,
-                       lat_deg=12.0, lon_deg=-7.0, alt_m=3.0)
+    item = MissionItem(
+        seq=0,
+        command=mavlink.MAV_CMD_NAV_WAYPOINT,
+        frame=mavlink.MAV_FRAME_LOCAL_ENU,
+        lat_deg=12.0,
+        lon_deg=-7.0,
+        alt_m=3.0,
+    )
     msg = item.to_msg(1, 1)
     assert (msg.x, msg.y) == (12, -7)
 

@@ -4,17 +4,38 @@ import math
 
 import pytest
 
-from companion.limits import G_MS2, LimitsConfig, LimitsError, VehicleKind, derive_limits
+from companion.planning.limits import G_MS2, LimitsConfig, LimitsError, VehicleKind, derive_limits
 
 ARDUPLANE = {  # ArduPlane 4.5+ names, SITL-like values
-    "AIRSPEED_CRUISE": 22.0, "ROLL_LIMIT_DEG": 45.0, "WP_LOITER_RAD": 60.0, "TECS_VERT_ACC": 7.0,
-    "PTCH_LIM_MAX_DEG": 20.0, "FENCE_MARGIN": 3.0, "WP_RADIUS": 90.0,
+    "AIRSPEED_CRUISE": 22.0,
+    "ROLL_LIMIT_DEG": 45.0,
+    "WP_LOITER_RAD": 60.0,
+    "TECS_VERT_ACC": 7.0,
+    "PTCH_LIM_MAX_DEG": 20.0,
+    "FENCE_MARGIN": 3.0,
+    "WP_RADIUS": 90.0,
 }
-ARDUPLANE_OLD = {"TRIM_ARSPD_CM": 2000, "LIM_ROLL_CD": 4500, "WP_LOITER_RAD": -30.0, "TECS_VERT_ACC": 7.0,
-                 "LIM_PITCH_MAX": 2000}
-ARDUCOPTER = {"WPNAV_SPEED": 1000, "WPNAV_ACCEL": 250, "WPNAV_ACCEL_Z": 100, "WPNAV_SPEED_UP": 250, "FENCE_MARGIN": 2}
-PX4_FW = {"FW_AIRSPD_TRIM": 15.0, "FW_R_LIM": 50.0, "FW_T_VERT_ACC": 7.0, "FW_P_LIM_MAX": 30.0,
-          "NAV_LOITER_RAD": 80.0}
+ARDUPLANE_OLD = {
+    "TRIM_ARSPD_CM": 2000,
+    "LIM_ROLL_CD": 4500,
+    "WP_LOITER_RAD": -30.0,
+    "TECS_VERT_ACC": 7.0,
+    "LIM_PITCH_MAX": 2000,
+}
+ARDUCOPTER = {
+    "WPNAV_SPEED": 1000,
+    "WPNAV_ACCEL": 250,
+    "WPNAV_ACCEL_Z": 100,
+    "WPNAV_SPEED_UP": 250,
+    "FENCE_MARGIN": 2,
+}
+PX4_FW = {
+    "FW_AIRSPD_TRIM": 15.0,
+    "FW_R_LIM": 50.0,
+    "FW_T_VERT_ACC": 7.0,
+    "FW_P_LIM_MAX": 30.0,
+    "NAV_LOITER_RAD": 80.0,
+}
 PX4_MC = {"MPC_XY_CRUISE": 5.0, "MPC_ACC_HOR": 3.0, "MPC_ACC_UP_MAX": 4.0, "MPC_ACC_DOWN_MAX": 3.0}
 
 
@@ -27,7 +48,9 @@ def test_arduplane_bank_limited_turn_raised_to_loiter_radius():
     assert lim.speed_ms == 22.0 and lim.max_pitch_deg == 20.0 and lim.clearance_m == 3.0
     lim = derive_limits(VehicleKind.ARDUPLANE, ARDUPLANE)
     assert lim.r1_m == 60.0  # the loiter radius is the larger
-    assert any("WP_LOITER_RAD" in s for s in lim.sources) and any("ROLL_LIMIT_DEG=45" in s for s in lim.sources)
+    assert any("WP_LOITER_RAD" in s for s in lim.sources) and any(
+        "ROLL_LIMIT_DEG=45" in s for s in lim.sources
+    )
 
 
 def test_arduplane_old_names_in_centi_units():
@@ -41,7 +64,9 @@ def test_arduplane_old_names_in_centi_units():
 
 
 def test_new_plane_names_win_over_old_ones():
-    lim = derive_limits(VehicleKind.ARDUPLANE, {**ARDUPLANE_OLD, "AIRSPEED_CRUISE": 25.0, "ROLL_LIMIT_DEG": 60.0})
+    lim = derive_limits(
+        VehicleKind.ARDUPLANE, {**ARDUPLANE_OLD, "AIRSPEED_CRUISE": 25.0, "ROLL_LIMIT_DEG": 60.0}
+    )
     assert lim.r1_m == pytest.approx(625 / (G_MS2 * math.tan(math.radians(60))))
 
 
@@ -80,26 +105,36 @@ def test_px4_multicopter():
     assert "MPC_ACC_HOR=3 m/s^2" in lim.sources
 
 
-@pytest.mark.parametrize("kind,params,missing", [
-    (VehicleKind.ARDUPLANE, {"ROLL_LIMIT_DEG": 45, "TECS_VERT_ACC": 7}, "AIRSPEED_CRUISE or TRIM_ARSPD_CM"),
-    (VehicleKind.ARDUPLANE, {"AIRSPEED_CRUISE": 20, "TECS_VERT_ACC": 7}, "ROLL_LIMIT_DEG or LIM_ROLL_CD"),
-    (VehicleKind.ARDUPLANE, {"AIRSPEED_CRUISE": 20, "ROLL_LIMIT_DEG": 45}, "TECS_VERT_ACC"),
-    (VehicleKind.ARDUCOPTER, {"WPNAV_SPEED": 500}, "WP_ACC or WPNAV_ACCEL"),
-    (VehicleKind.PX4_FIXED_WING, {"FW_AIRSPD_TRIM": 15}, "FW_R_LIM"),
-    (VehicleKind.PX4_MULTICOPTER, {"MPC_ACC_HOR": 3}, "MPC_XY_CRUISE"),
-])
+@pytest.mark.parametrize(
+    "kind,params,missing",
+    [
+        (
+            VehicleKind.ARDUPLANE,
+            {"ROLL_LIMIT_DEG": 45, "TECS_VERT_ACC": 7},
+            "AIRSPEED_CRUISE or TRIM_ARSPD_CM",
+        ),
+        (VehicleKind.ARDUPLANE, {"AIRSPEED_CRUISE": 20, "TECS_VERT_ACC": 7}, "ROLL_LIMIT_DEG or LIM_ROLL_CD"),
+        (VehicleKind.ARDUPLANE, {"AIRSPEED_CRUISE": 20, "ROLL_LIMIT_DEG": 45}, "TECS_VERT_ACC"),
+        (VehicleKind.ARDUCOPTER, {"WPNAV_SPEED": 500}, "WP_ACC or WPNAV_ACCEL"),
+        (VehicleKind.PX4_FIXED_WING, {"FW_AIRSPD_TRIM": 15}, "FW_R_LIM"),
+        (VehicleKind.PX4_MULTICOPTER, {"MPC_ACC_HOR": 3}, "MPC_XY_CRUISE"),
+    ],
+)
 def test_missing_parameter_is_named(kind, params, missing):
     with pytest.raises(LimitsError, match=f"parameter {missing} is missing"):
         derive_limits(kind, params)
 
 
-@pytest.mark.parametrize("params,match", [
-    ({**ARDUPLANE, "ROLL_LIMIT_DEG": 0.0}, "ROLL_LIMIT_DEG = 0 deg must be between 0 and 90"),
-    ({**ARDUPLANE, "ROLL_LIMIT_DEG": 90.0}, "between 0 and 90"),
-    ({**ARDUPLANE, "AIRSPEED_CRUISE": 0.0}, "AIRSPEED_CRUISE = 0 must be positive"),
-    ({**ARDUPLANE, "TECS_VERT_ACC": -1.0}, "TECS_VERT_ACC = -1 must be positive"),
-    ({**ARDUPLANE, "AIRSPEED_CRUISE": math.nan}, "not a number"),
-])
+@pytest.mark.parametrize(
+    "params,match",
+    [
+        ({**ARDUPLANE, "ROLL_LIMIT_DEG": 0.0}, "ROLL_LIMIT_DEG = 0 deg must be between 0 and 90"),
+        ({**ARDUPLANE, "ROLL_LIMIT_DEG": 90.0}, "between 0 and 90"),
+        ({**ARDUPLANE, "AIRSPEED_CRUISE": 0.0}, "AIRSPEED_CRUISE = 0 must be positive"),
+        ({**ARDUPLANE, "TECS_VERT_ACC": -1.0}, "TECS_VERT_ACC = -1 must be positive"),
+        ({**ARDUPLANE, "AIRSPEED_CRUISE": math.nan}, "not a number"),
+    ],
+)
 def test_impossible_values_are_refused(params, match):
     with pytest.raises(LimitsError, match=match):
         derive_limits(VehicleKind.ARDUPLANE, params)
@@ -117,8 +152,11 @@ def test_config_fixed_values_and_named_parameters():
 def test_config_speed_drives_the_radius():
     lim = derive_limits(VehicleKind.ARDUCOPTER, ARDUCOPTER, LimitsConfig(speed_ms=5.0))
     assert lim.r1_m == pytest.approx(10.0)  # 25 / 2.5
-    lim = derive_limits(VehicleKind.ARDUCOPTER, {**ARDUCOPTER, "RTL_SPEED": 300},
-                        LimitsConfig(speed_param="RTL_SPEED", speed_scale=0.01))
+    lim = derive_limits(
+        VehicleKind.ARDUCOPTER,
+        {**ARDUCOPTER, "RTL_SPEED": 300},
+        LimitsConfig(speed_param="RTL_SPEED", speed_scale=0.01),
+    )
     assert lim.speed_ms == pytest.approx(3.0) and lim.r1_m == pytest.approx(3.6)
     # Copters need no parameters at all when both radii are fixed.
     lim = derive_limits(VehicleKind.PX4_MULTICOPTER, {}, LimitsConfig(r1_m=0.0, r2_m=0.0, speed_ms=4.0))

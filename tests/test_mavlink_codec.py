@@ -3,7 +3,8 @@
 import struct
 
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.mavlink import extensions
@@ -32,14 +33,14 @@ def test_ardupilot_casts_and_px4_copies_bytes():
     assert decode(raw, INT16, Encoding.CAST) != 4500  # the wrong decoding is visibly wrong
 
 
-@given(st.integers(-2**31, 2**31 - 1))
+@given(st.integers(-(2**31), 2**31 - 1))
 def test_int32_round_trips_bytewise(value):
     raw = encode(value, INT32, Encoding.BYTEWISE)
     if raw == raw:  # NaN bit patterns may not survive a float64 trip; MAVLink does not promise them
         assert decode(raw, INT32, Encoding.BYTEWISE) == value
 
 
-@given(st.integers(-2**24, 2**24))
+@given(st.integers(-(2**24), 2**24))
 def test_int32_round_trips_cast(value):
     assert decode(encode(value, INT32, Encoding.CAST), INT32, Encoding.CAST) == value
 
@@ -54,11 +55,16 @@ def test_floats_are_float32_in_both():
         assert decode(encode(0.1, REAL32, enc), REAL32, enc) == pytest.approx(0.1, rel=1e-7)
 
 
-@pytest.mark.parametrize("url,kind,host,port", [
-    ("udpin:0.0.0.0:14550", "udpin", "0.0.0.0", 14550), ("udp:127.0.0.1:14550", "udpin", "127.0.0.1", 14550),
-    ("udpout:10.0.0.2:14550", "udpout", "10.0.0.2", 14550), ("tcp:localhost:5760", "tcp", "localhost", 5760),
-    ("tcpin:0.0.0.0:5760", "tcpin", "0.0.0.0", 5760),
-])
+@pytest.mark.parametrize(
+    "url,kind,host,port",
+    [
+        ("udpin:0.0.0.0:14550", "udpin", "0.0.0.0", 14550),
+        ("udp:127.0.0.1:14550", "udpin", "127.0.0.1", 14550),
+        ("udpout:10.0.0.2:14550", "udpout", "10.0.0.2", 14550),
+        ("tcp:localhost:5760", "tcp", "localhost", 5760),
+        ("tcpin:0.0.0.0:5760", "tcpin", "0.0.0.0", 5760),
+    ],
+)
 def test_parse_network_urls(url, kind, host, port):
     ep = parse_url(url)
     assert (ep.kind, ep.host, ep.port) == (kind, host, port)

@@ -8,10 +8,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from companion.geodesy import GeoPoint, enu_to_horizontal, horizontal_to_enu
+from companion.files.plans import with_home
+from companion.geo.geodesy import GeoPoint, enu_to_horizontal, horizontal_to_enu
 from companion.mavlink.items import MissionItem
-from companion.mission import LegFailure, MissionPlanError, plan_mission
-from companion.plans import with_home
+from companion.planning.mission import LegFailure, MissionPlanError, plan_mission
 
 HOME = GeoPoint(-35.3632621, 149.1652374, 584.0)
 REL, AMSL, MISSION_FRAME = 3, 0, 2
@@ -35,14 +35,17 @@ def detour_over_x200(start, goal):
 
 
 def test_waypoints_are_inserted_before_the_leg_end_after_do_items():
-    items = with_home(HOME, [
-        MissionItem(0, 22, REL, (15.0, 0, 0, 0), 0.0, 0.0, 30.0),  # takeoff here
-        wp(100, 0, 30),
-        do(178, 0, 12, -1),  # DO_CHANGE_SPEED
-        do(206, 25, 0, 1),  # DO_SET_CAM_TRIGG_DIST
-        wp(300, 0, 40, params=(5.0, 2.0, 0.0, 0.0)),
-        do(20),  # RTL (not a position item)
-    ])
+    items = with_home(
+        HOME,
+        [
+            MissionItem(0, 22, REL, (15.0, 0, 0, 0), 0.0, 0.0, 30.0),  # takeoff here
+            wp(100, 0, 30),
+            do(178, 0, 12, -1),  # DO_CHANGE_SPEED
+            do(206, 25, 0, 1),  # DO_SET_CAM_TRIGG_DIST
+            wp(300, 0, 40, params=(5.0, 2.0, 0.0, 0.0)),
+            do(20),  # RTL (not a position item)
+        ],
+    )
     result = plan_mission(items, HOME, detour_over_x200)
     cmds = [i.command for i in result.items]
     assert cmds == [16, 22, 16, 178, 206, 16, 16, 20]
@@ -56,7 +59,10 @@ def test_waypoints_are_inserted_before_the_leg_end_after_do_items():
     assert result.inserted_count == 1 and result.leg_count == 3
     assert result.seq_map == {0: 0, 1: 1, 2: 2, 3: 3, 4: 4, 5: 6, 6: 7}
     assert [(leg.from_seq, leg.to_seq, leg.inserted, leg.planned) for leg in result.legs] == [
-        (0, 1, 0, False), (1, 2, 0, True), (2, 5, 1, True)]
+        (0, 1, 0, False),
+        (1, 2, 0, True),
+        (2, 5, 1, True),
+    ]
     assert result.legs[2].length_m == pytest.approx(2 * math.hypot(100, 80) + 0, abs=0.5)
 
 
@@ -67,8 +73,14 @@ def test_takeoff_at_zero_zero_is_here_and_its_leg_is_not_planned():
         calls.append((tuple(start), tuple(goal)))
         return []
 
-    items = with_home(HOME, [MissionItem(0, 22, REL, (15.0, 0, 0, 0), 0.0, 0.0, 30.0), wp(100, 50, 60),
-                             MissionItem(0, 21, REL, (0, 0, 0, 0), 0.0, 0.0, 0.0)])  # LAND here
+    items = with_home(
+        HOME,
+        [
+            MissionItem(0, 22, REL, (15.0, 0, 0, 0), 0.0, 0.0, 30.0),
+            wp(100, 50, 60),
+            MissionItem(0, 21, REL, (0, 0, 0, 0), 0.0, 0.0, 0.0),
+        ],
+    )  # LAND here
     result = plan_mission(items, HOME, record)
     assert calls[0][0] == pytest.approx((0.0, 0.0, 30.0))  # leg from the takeoff, at home x, y, takeoff alt
     assert calls[0][1] == pytest.approx((100.0, 50.0, 60.0), abs=1e-6)
@@ -85,16 +97,19 @@ def test_amsl_frame_gets_home_altitude_back():
 
 
 def test_do_jump_targets_follow_their_item():
-    items = with_home(HOME, [
-        wp(0, 10, 30),  # seq 1
-        wp(100, 0, 30),  # seq 2
-        do(206, 25, 0, 1),  # seq 3
-        wp(300, 0, 30),  # seq 4: one waypoint inserted before it
-        wp(600, 0, 30),  # seq 5: one more (no: x=200 is not crossed) -> none
-        do(177, 3, 2),  # seq 6: DO_JUMP to seq 3
-        do(177, 4, 1),  # seq 7: DO_JUMP to seq 4 (a leg end with an inserted waypoint before it)
-        wp(600, 300, 30),
-    ])
+    items = with_home(
+        HOME,
+        [
+            wp(0, 10, 30),  # seq 1
+            wp(100, 0, 30),  # seq 2
+            do(206, 25, 0, 1),  # seq 3
+            wp(300, 0, 30),  # seq 4: one waypoint inserted before it
+            wp(600, 0, 30),  # seq 5: one more (no: x=200 is not crossed) -> none
+            do(177, 3, 2),  # seq 6: DO_JUMP to seq 3
+            do(177, 4, 1),  # seq 7: DO_JUMP to seq 4 (a leg end with an inserted waypoint before it)
+            wp(600, 300, 30),
+        ],
+    )
     result = plan_mission(items, HOME, detour_over_x200)
     by_seq = {i.seq: i for i in result.items}
     jumps = [i for i in result.items if i.command == 177]
@@ -127,13 +142,16 @@ def test_failed_leg_names_the_leg_and_the_reason():
         plan_mission(items, HOME, boom)
 
 
-@pytest.mark.parametrize("items,match", [
-    ([], "empty"),
-    (with_home(HOME, [do(178, 0, 10), do(20)]), "no position items"),
-    (with_home(HOME, [wp(10, 0, 30, frame=10)]), r"item seq 1: frame 10"),
-    (with_home(HOME, [wp(10, 0, 30), do(177, 40, 1)]), r"item seq 2: DO_JUMP target 40"),
-    ([MissionItem(1, 16)], r"index 0: seq is 1"),
-])
+@pytest.mark.parametrize(
+    "items,match",
+    [
+        ([], "empty"),
+        (with_home(HOME, [do(178, 0, 10), do(20)]), "no position items"),
+        (with_home(HOME, [wp(10, 0, 30, frame=10)]), r"item seq 1: frame 10"),
+        (with_home(HOME, [wp(10, 0, 30), do(177, 40, 1)]), r"item seq 2: DO_JUMP target 40"),
+        ([MissionItem(1, 16)], r"index 0: seq is 1"),
+    ],
+)
 def test_unplannable_missions_are_refused(items, match):
     with pytest.raises(MissionPlanError, match=match):
         plan_mission(items, HOME, lambda s, g: [])
@@ -152,17 +170,27 @@ def test_planner_returning_the_whole_path_or_2d_points_is_accepted():
     z = [i.alt_m for i in result.items[2:4]]
     # 2D points get the altitude by distance flown: 10 + 40 * d / total.
     total = 2 * math.hypot(100, 80) + 200
-    assert z == pytest.approx([10 + 40 * math.hypot(100, 80) / total, 10 + 40 * (math.hypot(100, 80) + 200) / total])
+    assert z == pytest.approx(
+        [10 + 40 * math.hypot(100, 80) / total, 10 + 40 * (math.hypot(100, 80) + 200) / total]
+    )
 
 
 # ---------------------------------------------------------------- property: nothing but waypoints is added
 
+
 @settings(max_examples=150, deadline=None)
-@given(st.lists(st.one_of(
-    st.tuples(st.just("wp"), st.floats(-1000, 1000), st.floats(-1000, 1000)),
-    st.tuples(st.just("do"), st.sampled_from([178, 206, 183, 112]), st.just(0.0)),
-    st.tuples(st.just("jump"), st.integers(1, 30), st.just(0.0)),
-), min_size=1, max_size=25), st.integers(0, 3))
+@given(
+    st.lists(
+        st.one_of(
+            st.tuples(st.just("wp"), st.floats(-1000, 1000), st.floats(-1000, 1000)),
+            st.tuples(st.just("do"), st.sampled_from([178, 206, 183, 112]), st.just(0.0)),
+            st.tuples(st.just("jump"), st.integers(1, 30), st.just(0.0)),
+        ),
+        min_size=1,
+        max_size=25,
+    ),
+    st.integers(0, 3),
+)
 def test_original_items_survive_in_order(spec, detour_points):
     body = []
     for kind, a, b in spec:
@@ -192,8 +220,13 @@ def test_original_items_survive_in_order(spec, detour_points):
         if old.command == 177:
             assert new.params[0] == result.seq_map[int(old.params[0])] and new.params[1:] == old.params[1:]
         else:
-            assert (new.command, new.params, new.lat_deg, new.lon_deg, new.alt_m) == \
-                   (old.command, old.params, old.lat_deg, old.lon_deg, old.alt_m)
+            assert (new.command, new.params, new.lat_deg, new.lon_deg, new.alt_m) == (
+                old.command,
+                old.params,
+                old.lat_deg,
+                old.lon_deg,
+                old.alt_m,
+            )
     added = [i for i in result.items if i.seq not in set(result.seq_map.values())]
     assert all(i.command == 16 for i in added)
     assert len(added) == result.inserted_count

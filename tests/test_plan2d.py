@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from planner import PlanResult, Scene, SceneError, Status, plan
 from planner.collision import CollisionWorld
-from planner.plan import METHODS, register_method
+from planner.planning import METHODS, register_method
 
 from .conftest import shared_optimal_lengths, shared_scene_paths
 
@@ -71,27 +71,64 @@ def test_shared_2d_scenes_paper_valid_or_clean_failure(path):
 
 
 def _scene(obstacles, start, goal, clearance=0.0, size=50.0) -> Scene:
-    return Scene.from_dict({"format": 1, "dim": 2, "bounds": {"min": [0, 0], "max": [size, size]},
-                            "start": list(start), "goal": list(goal), "vehicle": {"clearance": clearance},
-                            "obstacles": obstacles})
+    return Scene.from_dict(
+        {
+            "format": 1,
+            "dim": 2,
+            "bounds": {"min": [0, 0], "max": [size, size]},
+            "start": list(start),
+            "goal": list(goal),
+            "vehicle": {"clearance": clearance},
+            "obstacles": obstacles,
+        }
+    )
 
 
 coord = st.floats(2.0, 48.0)
 obstacle_st = st.one_of(
-    st.builds(lambda x, y, r: {"type": "circle", "center": [x, y], "radius": r}, coord, coord, st.floats(0.5, 6)),
-    st.builds(lambda x, y, w, h, yaw: {"type": "rectangle", "center": [x, y], "size": [w, h], "yaw": yaw},
-              coord, coord, st.floats(0.5, 10), st.floats(0.5, 10), st.floats(0, 90)),
-    st.builds(lambda x, y, a, b, yaw: {"type": "ellipse", "center": [x, y], "axes": [a, b], "yaw": yaw},
-              coord, coord, st.floats(0.5, 6), st.floats(0.5, 6), st.floats(0, 180)),
-    st.builds(lambda x, y, r, k, rot: {"type": "polygon", "vertices": [
-        [x + r * math.cos(rot + 2 * math.pi * i / k), y + r * math.sin(rot + 2 * math.pi * i / k)]
-        for i in range(k)]}, coord, coord, st.floats(0.8, 6), st.integers(3, 6), st.floats(0, 6.28)),
+    st.builds(
+        lambda x, y, r: {"type": "circle", "center": [x, y], "radius": r}, coord, coord, st.floats(0.5, 6)
+    ),
+    st.builds(
+        lambda x, y, w, h, yaw: {"type": "rectangle", "center": [x, y], "size": [w, h], "yaw": yaw},
+        coord,
+        coord,
+        st.floats(0.5, 10),
+        st.floats(0.5, 10),
+        st.floats(0, 90),
+    ),
+    st.builds(
+        lambda x, y, a, b, yaw: {"type": "ellipse", "center": [x, y], "axes": [a, b], "yaw": yaw},
+        coord,
+        coord,
+        st.floats(0.5, 6),
+        st.floats(0.5, 6),
+        st.floats(0, 180),
+    ),
+    st.builds(
+        lambda x, y, r, k, rot: {
+            "type": "polygon",
+            "vertices": [
+                [x + r * math.cos(rot + 2 * math.pi * i / k), y + r * math.sin(rot + 2 * math.pi * i / k)]
+                for i in range(k)
+            ],
+        },
+        coord,
+        coord,
+        st.floats(0.8, 6),
+        st.integers(3, 6),
+        st.floats(0, 6.28),
+    ),
 )
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
-@given(obstacles=st.lists(obstacle_st, min_size=1, max_size=12), start=st.tuples(coord, coord),
-       goal=st.tuples(coord, coord), clearance=st.sampled_from([0.0, 0.4]))
+@given(
+    obstacles=st.lists(obstacle_st, min_size=1, max_size=12),
+    start=st.tuples(coord, coord),
+    goal=st.tuples(coord, coord),
+    clearance=st.sampled_from([0.0, 0.4]),
+)
 def test_random_scenes_ok_paths_are_valid(obstacles, start, goal, clearance):
     try:
         scene = _scene(obstacles, start, goal, clearance)
@@ -107,8 +144,13 @@ def test_random_scenes_ok_paths_are_valid(obstacles, start, goal, clearance):
 
 
 @settings(max_examples=15, deadline=None)
-@given(cx=st.floats(15, 35), cy=st.floats(15, 35), ring=st.floats(5, 9), k=st.integers(10, 16),
-       kind=st.sampled_from(["circle", "rectangle"]))
+@given(
+    cx=st.floats(15, 35),
+    cy=st.floats(15, 35),
+    ring=st.floats(5, 9),
+    k=st.integers(10, 16),
+    kind=st.sampled_from(["circle", "rectangle"]),
+)
 def test_enclosed_goal_is_unreachable(cx, cy, ring, k, kind):
     # A closed ring of overlapping obstacles around the goal.
     step = 2 * math.pi * ring / k
@@ -119,8 +161,14 @@ def test_enclosed_goal_is_unreachable(cx, cy, ring, k, kind):
         if kind == "circle":
             obstacles.append({"type": "circle", "center": [x, y], "radius": 0.8 * step})
         else:
-            obstacles.append({"type": "rectangle", "center": [x, y], "size": [1.5 * step, 1.0],
-                              "yaw": math.degrees(a) + 90})
+            obstacles.append(
+                {
+                    "type": "rectangle",
+                    "center": [x, y],
+                    "size": [1.5 * step, 1.0],
+                    "yaw": math.degrees(a) + 90,
+                }
+            )
     scene = _scene(obstacles, (1.0, 1.0), (cx, cy))
     for method in ("subgoal", "paper"):
         result = plan(scene, method=method)
@@ -137,8 +185,14 @@ def test_obstacle_touching_the_bounds_is_passed_on_the_open_side():
 
 
 def test_through_vertex_and_tangent_start_goal_lines():
-    scene = _scene([{"type": "rectangle", "center": [25, 25], "size": [10, 10]},
-                    {"type": "circle", "center": [25, 40], "radius": 3}], (10, 10), (40, 40))
+    scene = _scene(
+        [
+            {"type": "rectangle", "center": [25, 25], "size": [10, 10]},
+            {"type": "circle", "center": [25, 40], "radius": 3},
+        ],
+        (10, 10),
+        (40, 40),
+    )
     result = plan(scene)  # the line passes exactly through two corners of the square
     assert result.ok
     _check_path(scene, result)
@@ -147,10 +201,12 @@ def test_through_vertex_and_tangent_start_goal_lines():
 
 
 def test_overlapping_u_shaped_cluster():
-    walls = [{"type": "rectangle", "center": [30, 25], "size": [2, 20]},
-             {"type": "rectangle", "center": [24, 35], "size": [14, 2]},
-             {"type": "rectangle", "center": [24, 15], "size": [14, 2]},
-             {"type": "circle", "center": [30, 35], "radius": 2}]
+    walls = [
+        {"type": "rectangle", "center": [30, 25], "size": [2, 20]},
+        {"type": "rectangle", "center": [24, 35], "size": [14, 2]},
+        {"type": "rectangle", "center": [24, 15], "size": [14, 2]},
+        {"type": "circle", "center": [30, 35], "radius": 2},
+    ]
     scene = _scene(walls, (25, 25), (45, 25))
     result = plan(scene)
     assert result.ok
@@ -158,8 +214,16 @@ def test_overlapping_u_shaped_cluster():
 
 
 def test_start_in_clearance_is_unreachable_not_an_exception():
-    scene = Scene.from_dict({"format": 1, "dim": 2, "bounds": {"min": [0, 0], "max": [10, 10]},
-                             "start": [1, 1], "goal": [9, 9], "obstacles": []})
+    scene = Scene.from_dict(
+        {
+            "format": 1,
+            "dim": 2,
+            "bounds": {"min": [0, 0], "max": [10, 10]},
+            "start": [1, 1],
+            "goal": [9, 9],
+            "obstacles": [],
+        }
+    )
     assert plan(scene).ok and len(plan(scene).path) == 2
 
 

@@ -5,15 +5,19 @@ import json
 import numpy as np
 import pytest
 
-from planner.plan import plan
+from planner.planning import plan
 from planner.scene import Scene
 from tests.conftest import SHARED_SCENES, shared_optimal_lengths, shared_scene_paths
 from tests.test_corners import analytic_clearance, curvature_radii
 
 
 def _flyable_scenes():
-    return [p for p in shared_scene_paths() if json.loads(p.read_text())["vehicle"].get("r1", 0) > 0
-            or json.loads(p.read_text())["vehicle"].get("r2", 0) > 0]
+    return [
+        p
+        for p in shared_scene_paths()
+        if json.loads(p.read_text())["vehicle"].get("r1", 0) > 0
+        or json.loads(p.read_text())["vehicle"].get("r2", 0) > 0
+    ]
 
 
 def _ids(paths):

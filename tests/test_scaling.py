@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from planner.scaling import family_paths, fit_power_law, format_scaling, measure
+from planner.bench.scaling import family_paths, fit_power_law, format_scaling, measure
 
 
 def test_fit_recovers_an_exact_power_law():
@@ -18,8 +18,18 @@ def test_fit_recovers_an_exact_power_law():
 
 def _write_scene(path, n):
     obstacles = [{"type": "circle", "center": [10 + 8 * i, 50], "radius": 2} for i in range(n)]
-    path.write_text(json.dumps({"format": 1, "dim": 2, "bounds": {"min": [0, 0], "max": [100, 100]},
-                                "start": [2, 50], "goal": [98, 50], "obstacles": obstacles}))
+    path.write_text(
+        json.dumps(
+            {
+                "format": 1,
+                "dim": 2,
+                "bounds": {"min": [0, 0], "max": [100, 100]},
+                "start": [2, 50],
+                "goal": [98, 50],
+                "obstacles": obstacles,
+            }
+        )
+    )
 
 
 def test_families_are_grouped_and_measured(tmp_path):

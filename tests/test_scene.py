@@ -7,8 +7,8 @@ import json
 
 import pytest
 
-from planner.obstacles import Box, Circle, Cone, Ellipse, Polygon, Prism, Rectangle
 from planner.scene import Scene, SceneError
+from planner.shapes import Box, Circle, Cone, Ellipse, Polygon, Prism, Rectangle
 
 from .conftest import shared_scene_paths
 
@@ -84,7 +84,11 @@ def test_round_trip_through_to_dict():
         (["vehicle", "clearance"], -1, "vehicle.clearance: must be >= 0"),
         (["vehicle", "r1"], float("nan"), "vehicle.r1: must be finite"),
         (["obstacles", 0, "size"], [2, -1], "obstacles[0] (rectangle).size[1]: must be > 0"),
-        (["obstacles", 1, "vertices"], [[2, 6], [3, 6], [2.2, 6.2], [2.5, 7]], "obstacles[1] (polygon).vertices: polygon must be convex"),
+        (
+            ["obstacles", 1, "vertices"],
+            [[2, 6], [3, 6], [2.2, 6.2], [2.5, 7]],
+            "obstacles[1] (polygon).vertices: polygon must be convex",
+        ),
         (["obstacles", 1, "vertices"], [[2, 6], [3, 6]], "at least 3 vertices"),
         (["obstacles", 1, "vertices"], [[2, 6], [3, 6], [4, 6]], "convex"),
         (["obstacles", 2, "radius"], 0, "obstacles[2] (circle).radius: must be > 0"),

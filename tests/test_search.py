@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from planner.collision import CollisionWorld
-from planner.obstacles import Circle
-from planner.search import subgoal_search
+from planner.shapes import Circle
+from planner.subgoal.search import subgoal_search
 
 
 def _square_rule(obstacle, s, f, margin):
@@ -52,21 +52,28 @@ class _SegmentBySegment:
 
 
 def test_batched_chain_walk_matches_the_segment_by_segment_walk():
-    from planner import subgoal_rules
-    from planner.obstacles import Rectangle
+    from planner.shapes import Rectangle
+    from planner.subgoal import rules as subgoal_rules
 
     rng = np.random.default_rng(3)
-    for trial in range(12):
+    for _trial in range(12):
         obstacles = [Circle(tuple(rng.uniform(2, 18, 2)), float(rng.uniform(0.5, 2.0))) for _ in range(12)]
-        obstacles += [Rectangle(tuple(rng.uniform(2, 18, 2)), tuple(rng.uniform(0.5, 3, 2)), float(rng.uniform(0, 90)))
-                      for _ in range(6)]
+        obstacles += [
+            Rectangle(tuple(rng.uniform(2, 18, 2)), tuple(rng.uniform(0.5, 3, 2)), float(rng.uniform(0, 90)))
+            for _ in range(6)
+        ]
         world = CollisionWorld(obstacles, clearance=0.2, dim=2)
         start, goal = np.array([0.0, rng.uniform(0, 20)]), np.array([20.0, rng.uniform(0, 20)])
         if not (world.point_free(start) and world.point_free(goal)):
             continue
         batched = subgoal_search(world, start, goal, subgoal_rules.candidates, 0.2 + 1e-5)
-        plain = subgoal_search(_SegmentBySegment(CollisionWorld(obstacles, clearance=0.2, dim=2)), start, goal,
-                               subgoal_rules.candidates, 0.2 + 1e-5)
+        plain = subgoal_search(
+            _SegmentBySegment(CollisionWorld(obstacles, clearance=0.2, dim=2)),
+            start,
+            goal,
+            subgoal_rules.candidates,
+            0.2 + 1e-5,
+        )
         assert batched.expansions == plain.expansions
         assert batched.keys == plain.keys and batched.reason == plain.reason
         assert (batched.path is None) == (plain.path is None)
@@ -75,11 +82,13 @@ def test_batched_chain_walk_matches_the_segment_by_segment_walk():
 
 
 def test_budget_counts_every_walked_step_with_the_batched_check():
-    from planner import subgoal_rules
+    from planner.subgoal import rules as subgoal_rules
 
     world = CollisionWorld([Circle((5.0 + 3 * i, 0.0), 1.0) for i in range(4)], clearance=0.0, dim=2)
     full = subgoal_search(world, (0.0, 0.0), (20.0, 0.0), subgoal_rules.candidates, 1e-5)
     assert full.path is not None
     for budget in range(1, full.expansions):
-        out = subgoal_search(world, (0.0, 0.0), (20.0, 0.0), subgoal_rules.candidates, 1e-5, max_expansions=budget)
+        out = subgoal_search(
+            world, (0.0, 0.0), (20.0, 0.0), subgoal_rules.candidates, 1e-5, max_expansions=budget
+        )
         assert out.path is None and out.expansions == budget + 1 and "budget" in out.reason

@@ -5,7 +5,7 @@ import random
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from companion.geodesy import GeoPoint, to_enu
+from companion.geo.geodesy import GeoPoint, to_enu
 from companion.mavlink.items import MissionItem
 from companion.sim import kinematics
 from companion.sim.faults import Faults, plan_delivery
@@ -33,7 +33,7 @@ def test_duplicates_reorder_and_silence():
 
 def test_plane_turn_radius_from_roll_and_airspeed():
     limits = PLANE.limits({n: v for n, v, _ in PLANE.params})
-    assert math.isclose(limits.turn_radius_m, 22.0 ** 2 / (9.80665 * math.tan(math.radians(45))), rel_tol=1e-9)
+    assert math.isclose(limits.turn_radius_m, 22.0**2 / (9.80665 * math.tan(math.radians(45))), rel_tol=1e-9)
     legacy = PLANE_LEGACY.limits({n: v for n, v, _ in PLANE_LEGACY.params})
     assert math.isclose(legacy.turn_radius_m, limits.turn_radius_m, rel_tol=1e-9)
     copter = COPTER.limits({n: v for n, v, _ in COPTER.params})
@@ -53,10 +53,14 @@ def test_turn_rate_and_climb_are_bounded():
 
 
 def _mission():
-    items = [MissionItem(seq=0, command=16, frame=0, lat_deg=HOME.lat_deg, lon_deg=HOME.lon_deg, alt_m=HOME.alt_m),
-             MissionItem(seq=1, command=mavlink.MAV_CMD_NAV_TAKEOFF, alt_m=30)]
+    items = [
+        MissionItem(seq=0, command=16, frame=0, lat_deg=HOME.lat_deg, lon_deg=HOME.lon_deg, alt_m=HOME.alt_m),
+        MissionItem(seq=1, command=mavlink.MAV_CMD_NAV_TAKEOFF, alt_m=30),
+    ]
     for i, (dn, de) in enumerate([(0.004, 0.0), (0.004, 0.004), (0.0, 0.004)]):
-        items.append(MissionItem(seq=i + 2, command=16, lat_deg=HOME.lat_deg + dn, lon_deg=HOME.lon_deg + de, alt_m=50))
+        items.append(
+            MissionItem(seq=i + 2, command=16, lat_deg=HOME.lat_deg + dn, lon_deg=HOME.lon_deg + de, alt_m=50)
+        )
     return items
 
 
@@ -65,7 +69,7 @@ def test_flown_track_visits_every_waypoint_within_acceptance():
     track = kinematics.fly(_mission(), HOME, limits, dt=0.1)
     assert track[-1].target_seq == 4
     enu = to_enu([(p.lat_deg, p.lon_deg, p.alt_m) for p in track], HOME)
-    for target_seq, (_, target) in zip([2, 3, 4], kinematics.mission_targets(_mission(), HOME)[1:]):
+    for _target_seq, (_, target) in zip([2, 3, 4], kinematics.mission_targets(_mission(), HOME)[1:]):
         d = min(math.hypot(e - target[0], n - target[1]) for e, n, _ in enu)
         assert d <= limits.accept_radius_m + limits.speed_mps * 0.1
     assert max(p.alt_m for p in track) <= HOME.alt_m + 50 + 0.1  # ENU curvature round trip

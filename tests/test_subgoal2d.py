@@ -7,9 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from planner import subgoal_rules
-from planner.obstacles import Circle, Ellipse, Polygon, Rectangle
-from planner.subgoal2d import hull, paper_curve, paper_polygon, paper_rectangle, polygon_candidates, tangent_indices
+from planner.shapes import Circle, Ellipse, Polygon, Rectangle
+from planner.subgoal import rules as subgoal_rules
+from planner.subgoal.rules2d import (
+    hull,
+    paper_curve,
+    paper_polygon,
+    paper_rectangle,
+    polygon_candidates,
+    tangent_indices,
+)
 
 RECT = Rectangle(center=(5.0, 5.0), size=(4.0, 2.0))  # O1 (3,4), O2 (7,4), O3 (7,6), O4 (3,6)
 
@@ -103,8 +110,15 @@ def test_fig6b_ellipse_tangent_intersection_is_outside_and_symmetric():
     assert ell.signed_distance(sub[None, :])[0] > 0
 
 
-@pytest.mark.parametrize("obstacle", [RECT, Circle((5.0, 5.0), 2.0), Ellipse((5.0, 5.0), (3.0, 1.0), 30.0),
-                                      Polygon(((3.0, 3.0), (8.0, 4.0), (4.0, 7.0)))])
+@pytest.mark.parametrize(
+    "obstacle",
+    [
+        RECT,
+        Circle((5.0, 5.0), 2.0),
+        Ellipse((5.0, 5.0), (3.0, 1.0), 30.0),
+        Polygon(((3.0, 3.0), (8.0, 4.0), (4.0, 7.0))),
+    ],
+)
 @pytest.mark.parametrize("margin", [0.0, 0.5])
 def test_hull_circumscribes_the_grown_obstacle(obstacle, margin):
     h = hull(obstacle, margin)

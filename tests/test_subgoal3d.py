@@ -5,16 +5,25 @@ import math
 import numpy as np
 import pytest
 
-from planner.obstacles import Box, Cylinder, Sphere
-from planner.plan import plan
+from planner.planning import plan
 from planner.scene import Scene
-from planner.subgoal3d import best_on_segment, candidates_extruded, first_face, paper_extruded
+from planner.shapes import Box
+from planner.subgoal.helpers3d import best_on_segment
+from planner.subgoal.rules3d import candidates_extruded, first_face, paper_extruded
 
 
 def _scene(obstacles, start, goal, top=10.0, clearance=0.0):
-    return Scene.from_dict({"format": 1, "dim": 3, "bounds": {"min": [0, 0, 0], "max": [40, 40, top]},
-                            "start": start, "goal": goal, "vehicle": {"clearance": clearance},
-                            "obstacles": obstacles})
+    return Scene.from_dict(
+        {
+            "format": 1,
+            "dim": 3,
+            "bounds": {"min": [0, 0, 0], "max": [40, 40, top]},
+            "start": start,
+            "goal": goal,
+            "vehicle": {"clearance": clearance},
+            "obstacles": obstacles,
+        }
+    )
 
 
 def test_algorithm_41_first_face_and_nearest_foot_point():
@@ -30,7 +39,8 @@ def test_algorithm_41_first_face_and_nearest_foot_point():
 
 def test_eq7_face_parameter():
     box = Box((10.0, 0.0, 2.0), (4.0, 4.0, 4.0))
-    from planner.subgoal3d import _faces
+    from planner.subgoal.rules3d import _faces
+
     normals, offsets, _ = _faces(box.footprint, 0.0, 4.0)
     face, t = first_face(normals, offsets, np.array([0.0, 0, 1]), np.array([20.0, 0, 1]))
     assert t == pytest.approx(8 / 20)
@@ -69,7 +79,9 @@ def test_sphere_detour_matches_the_great_circle():
 
 
 def test_cylinder_detour_goes_round_when_it_is_tall():
-    scene = _scene([{"type": "cylinder", "base": [20, 20, -1], "radius": 3, "height": 30}], [5, 20, 2], [35, 20, 2])
+    scene = _scene(
+        [{"type": "cylinder", "base": [20, 20, -1], "radius": 3, "height": 30}], [5, 20, 2], [35, 20, 2]
+    )
     r = plan(scene)
     assert r.ok
     d, rho = 15.0, 3.0
@@ -93,7 +105,7 @@ def test_ceiling_forbids_fly_over():
 
 
 def test_containing_axes_hold_the_grown_ellipsoid():
-    from planner.subgoal3d import containing_axes
+    from planner.subgoal.rules3d import containing_axes
 
     rng = np.random.default_rng(5)
     u = rng.normal(size=(2000, 3))
@@ -108,8 +120,8 @@ def test_containing_axes_hold_the_grown_ellipsoid():
 
 
 def test_ellipsoid_detours_keep_the_margin_between_their_points():
-    from planner.obstacles import Ellipsoid
-    from planner.subgoal3d import candidates_ellipsoid
+    from planner.shapes import Ellipsoid
+    from planner.subgoal.rules3d import candidates_ellipsoid
 
     e = Ellipsoid((28.9, 37.7, 7.3), (5.54, 3.51, 3.30), 72.0)
     s, f = np.array([3.3, 35.4, 4.2]), np.array([54.6, 32.0, 10.1])
@@ -118,7 +130,9 @@ def test_ellipsoid_detours_keep_the_margin_between_their_points():
     assert len(detours) >= 4
     for d in detours:
         chain = np.vstack([s, d.points])
-        dense = np.concatenate([a + np.linspace(0, 1, 50)[:, None] * (b - a) for a, b in zip(chain, chain[1:])])
+        dense = np.concatenate(
+            [a + np.linspace(0, 1, 50)[:, None] * (b - a) for a, b in zip(chain, chain[1:])]
+        )
         assert e.signed_distance(dense).min() >= margin
 
 
@@ -134,14 +148,18 @@ def test_paper_rule_skips_foot_points_outside_the_world():
     assert abs(inside[0][1]) > 14.9  # round a vertical edge instead
 
 
-@pytest.mark.parametrize("obstacle", [
-    {"type": "box", "center": [20, 20, 6], "size": [2, 2, 2]},
-    {"type": "prism", "vertices": [[19, 19], [21, 19], [20, 21]], "z": [5, 7]},
-    {"type": "cylinder", "base": [20, 20, 5], "radius": 1, "height": 2},
-    {"type": "cone", "base": [20, 20, 5], "radius": 1, "height": 2},
-    {"type": "sphere", "center": [20, 20, 6], "radius": 1},
-    {"type": "ellipsoid", "center": [20, 20, 6], "axes": [1, 2, 1], "yaw": 10},
-], ids=lambda o: o["type"])
+@pytest.mark.parametrize(
+    "obstacle",
+    [
+        {"type": "box", "center": [20, 20, 6], "size": [2, 2, 2]},
+        {"type": "prism", "vertices": [[19, 19], [21, 19], [20, 21]], "z": [5, 7]},
+        {"type": "cylinder", "base": [20, 20, 5], "radius": 1, "height": 2},
+        {"type": "cone", "base": [20, 20, 5], "radius": 1, "height": 2},
+        {"type": "sphere", "center": [20, 20, 6], "radius": 1},
+        {"type": "ellipsoid", "center": [20, 20, 6], "axes": [1, 2, 1], "yaw": 10},
+    ],
+    ids=lambda o: o["type"],
+)
 def test_a_vertical_climb_through_a_solid_goes_round_it(obstacle):
     from tests.test_corners import analytic_clearance
 
@@ -153,9 +171,17 @@ def test_a_vertical_climb_through_a_solid_goes_round_it(obstacle):
 
 
 def test_a_vertical_path_with_turning_radii_is_planned_or_refused_cleanly():
-    scene = Scene.from_dict({"format": 1, "dim": 3, "bounds": {"min": [0, 0, 0], "max": [40, 40, 20]},
-                             "start": [1, 1, 1], "goal": [1, 1, 2], "vehicle": {"r1": 3.0},
-                             "obstacles": [{"type": "sphere", "center": [5, 22, 0], "radius": 5}]})
+    scene = Scene.from_dict(
+        {
+            "format": 1,
+            "dim": 3,
+            "bounds": {"min": [0, 0, 0], "max": [40, 40, 20]},
+            "start": [1, 1, 1],
+            "goal": [1, 1, 2],
+            "vehicle": {"r1": 3.0},
+            "obstacles": [{"type": "sphere", "center": [5, 22, 0], "radius": 5}],
+        }
+    )
     r = plan(scene)
     assert r.ok and np.allclose(r.path, [[1, 1, 1], [1, 1, 2]])
 
@@ -163,8 +189,8 @@ def test_a_vertical_path_with_turning_radii_is_planned_or_refused_cleanly():
 def test_a_start_inside_the_containing_ellipsoid_steps_out_first():
     # A flat ellipsoid and a wide clearance: the containing ellipsoid reaches past points that keep the
     # clearance, so the way round begins by moving straight away from the centre.
-    from planner.obstacles import Ellipsoid
-    from planner.subgoal3d import candidates_ellipsoid, containing_axes
+    from planner.shapes import Ellipsoid
+    from planner.subgoal.rules3d import candidates_ellipsoid, containing_axes
 
     e = Ellipsoid((10.0, 10.0, 10.0), (6.0, 5.0, 1.3), 40.0)
     s, f = np.array([10.0, 10.0, 12.9]), np.array([40.0, 20.0, 5.0])

@@ -1,4 +1,4 @@
-"""Pulling a 3D path taut along its features (planner.taut): closed forms checked by hand, clearance analytically."""
+"""Pulling a 3D path taut along its features (planner.refine.taut): closed forms checked by hand, clearance analytically."""
 
 import math
 
@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from planner.collision import CollisionWorld
-from planner.obstacles import Box, Cylinder, Sphere
+from planner.refine.taut import pull_taut
 from planner.scene import Bounds
-from planner.taut import pull_taut
+from planner.shapes import Box, Cylinder, Sphere
 
 BOUNDS = Bounds((0.0, 0.0, 0.0), (40.0, 40.0, 20.0))
 MARGIN = 1e-5
@@ -49,12 +49,14 @@ def test_an_edge_vertex_slides_to_theorem_41s_optimum():
     s, f = np.array([10.0, 19.0, 2.0]), np.array([30.0, 19.0, 9.0])
     corner = 1  # footprint vertex (22, 18) grown
     world = _world([box])
-    from planner.subgoal3d import extruded_frame
+    from planner.subgoal.helpers3d import extruded_frame
 
     poly = extruded_frame(box, MARGIN)[0]
     sw, se = poly[0], poly[corner]  # the two corners of the south face, sub-goals at wrong heights
     path = np.array([s, [*sw, 0.5], [*se, 8.5], f])
-    out = pull_taut(world, path, [None, (id(box), "vertical", 0), (id(box), "vertical", corner), None], MARGIN)
+    out = pull_taut(
+        world, path, [None, (id(box), "vertical", 0), (id(box), "vertical", corner), None], MARGIN
+    )
     assert out is not None
     ground = [np.linalg.norm(sw - s[:2]), np.linalg.norm(se - sw), np.linalg.norm(f[:2] - se)]
     exact = math.hypot(sum(ground), f[2] - s[2])  # straight in the unfolded faces
@@ -66,7 +68,7 @@ def test_rounded_edges_under_a_clearance_are_shorter_than_the_mitre_and_keep_it(
     box = Box((20.0, 20.0, 5.0), (4.0, 4.0, 30.0))
     clearance = 1.0
     margin = clearance + MARGIN
-    from planner.subgoal3d import extruded_frame
+    from planner.subgoal.helpers3d import extruded_frame
 
     poly = extruded_frame(box, margin)[0]  # mitred corners, at clearance * sqrt(2) from the box's
     s, f = np.array([10.0, 19.0, 2.0]), np.array([30.0, 19.0, 2.0])
@@ -93,7 +95,7 @@ def test_an_obstacle_the_pulled_path_runs_into_is_passed_round():
     keys = [None, (id(cyl), "side", 1), (id(cyl), "side", 2), (id(cyl), "side", 3), None]
     world = _world([cyl, post])
     assert world.path_free(loose)
-    from planner import taut
+    from planner.refine import taut
 
     plain = taut._elements(world, loose, keys, MARGIN)
     taut._sweep(plain, 40, 1e-9)

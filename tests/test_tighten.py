@@ -6,9 +6,9 @@ import numpy as np
 
 from planner.collision import CollisionWorld
 from planner.geometry import path_length
-from planner.obstacles import Box, Sphere
-from planner.subgoal3d import edge_lines
-from planner.tighten import tighten, tighten_path
+from planner.refine.tighten import tighten, tighten_path
+from planner.shapes import Box, Sphere
+from planner.subgoal.helpers3d import edge_lines
 
 
 def test_vertex_on_box_edge_slides_to_theorem_41_optimum():
@@ -21,8 +21,11 @@ def test_vertex_on_box_edge_slides_to_theorem_41_optimum():
     assert world.path_free(out)
     assert path_length(out) < path_length(path)
     zs = np.linspace(0, 4, 4001)
-    best = min(np.linalg.norm(path[0] - [8 - margin, 2 + margin, z]) + np.linalg.norm([8 - margin, 2 + margin, z] - path[2])
-               for z in zs)
+    best = min(
+        np.linalg.norm(path[0] - [8 - margin, 2 + margin, z])
+        + np.linalg.norm([8 - margin, 2 + margin, z] - path[2])
+        for z in zs
+    )
     assert path_length(out) <= best + 1e-3
 
 

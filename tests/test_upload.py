@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from companion.config import UploadConfig
+from companion.files.plans import load_plan
 from companion.mavlink.heartbeat import Autopilot
 from companion.mavlink.items import MissionItem
 from companion.mavlink.mission import Download, MissionError, MissionResult, MissionType
-from companion.plans import load_plan
-from companion.upload import UploadStatus, backup_mission, upload_verified
+from companion.service.config import UploadConfig
+from companion.transfer.verified import UploadStatus, backup_mission, upload_verified
 
 AP = Autopilot(1, 1, 3, 1)  # ArduPilot, fixed wing
 FAST = UploadConfig(attempts=2, restore_attempts=3, restore_backoff_s=0.0)
@@ -17,7 +17,9 @@ FAST = UploadConfig(attempts=2, restore_attempts=3, restore_backoff_s=0.0)
 
 def mission(n: int, alt: float) -> list[MissionItem]:
     home = MissionItem(0, 16, frame=0, lat_deg=-35.36, lon_deg=149.16, alt_m=584.0)
-    return [home] + [MissionItem(i, 16, lat_deg=-35.36 + 1e-4 * i, lon_deg=149.16, alt_m=alt) for i in range(1, n)]
+    return [home] + [
+        MissionItem(i, 16, lat_deg=-35.36 + 1e-4 * i, lon_deg=149.16, alt_m=alt) for i in range(1, n)
+    ]
 
 
 @dataclass
@@ -35,7 +37,7 @@ class InPlaceVehicle:
     async def upload(self, items, mission_type=MissionType.MISSION) -> int:
         fail = self.fail_uploads[self.uploads] if self.uploads < len(self.fail_uploads) else None
         self.uploads += 1
-        del self.stored[len(items):]
+        del self.stored[len(items) :]
         for k, it in enumerate(items):
             if fail is not None and k >= fail:
                 raise MissionError(MissionResult.TIMEOUT, f"stalled after item {k}", mission_type)

@@ -1,21 +1,33 @@
-"""The wall-aware lower bound (planner.walls): exact round one wall, a lower bound of planned lengths, consistent."""
+"""The wall-aware lower bound (planner.subgoal.walls): exact round one wall, a lower bound of planned lengths, consistent."""
 
 import math
 
 import numpy as np
 import pytest
 
-from planner.plan import plan
+from planner.planning import plan
 from planner.scene import Scene
-from planner.walls import wall_bound
+from planner.subgoal.walls import wall_bound
 
-WALL = {"type": "box", "center": [20, 20, 5], "size": [2, 30, 12]}  # x 19..21, y 5..35, floor to above the ceiling
+WALL = {
+    "type": "box",
+    "center": [20, 20, 5],
+    "size": [2, 30, 12],
+}  # x 19..21, y 5..35, floor to above the ceiling
 
 
 def _scene(obstacles, start, goal, clearance=0.0):
-    return Scene.from_dict({"format": 1, "dim": 3, "bounds": {"min": [0, 0, 0], "max": [40, 40, 10]},
-                            "start": start, "goal": goal, "vehicle": {"clearance": clearance},
-                            "obstacles": obstacles})
+    return Scene.from_dict(
+        {
+            "format": 1,
+            "dim": 3,
+            "bounds": {"min": [0, 0, 0], "max": [40, 40, 10]},
+            "start": start,
+            "goal": goal,
+            "vehicle": {"clearance": clearance},
+            "obstacles": obstacles,
+        }
+    )
 
 
 def test_no_full_height_obstacle_gives_no_bound():
@@ -38,8 +50,11 @@ def test_round_one_wall_is_exact():
 
 def test_bound_never_exceeds_the_planned_length_and_is_consistent():
     rng = np.random.default_rng(3)
-    walls = [WALL, {"type": "cylinder", "base": [30, 12, -1], "radius": 3, "height": 12},
-             {"type": "prism", "vertices": [[5, 28], [12, 26], [10, 34]], "z": [-1, 11]}]
+    walls = [
+        WALL,
+        {"type": "cylinder", "base": [30, 12, -1], "radius": 3, "height": 12},
+        {"type": "prism", "vertices": [[5, 28], [12, 26], [10, 34]], "z": [-1, 11]},
+    ]
     goal = [36.0, 30.0, 5.0]
     scene = _scene(walls, [2, 2, 1], goal, clearance=0.5)
     bound = wall_bound(scene.obstacles, 0.5, scene.bounds, scene.goal_point)

@@ -4,19 +4,9 @@
 - `heartbeat`: our identity and the autopilot's (`Autopilot`, `Heartbeat`).
 - `params`, `telemetry`, `mission`, `commands`: one micro-service each, each
   with a Result enum and an exception carrying it (`errors.LinkError` base).
+- `items`: typed mission items; `command_ids`: the MAV_CMD ids in one place.
 - `connection.connect(url)`: all of the above in one call.
+
+Import the modules themselves (``from companion.mavlink.mission import ...``):
+this package file imports nothing, so a module of it can be used alone.
 """
-
-from companion.mavlink.connection import ConnectConfig, Connection, connect
-from companion.mavlink.errors import LinkError
-from companion.mavlink.heartbeat import Autopilot, Flavour
-from companion.mavlink.items import MissionItem
-from companion.mavlink.mission import MissionError, MissionResult, MissionType, TransferConfig
-from companion.mavlink.params import Param, ParamError, ParamResult
-from companion.mavlink.signing import SigningConfig, key_from_text
-
-__all__ = [
-    "Autopilot", "ConnectConfig", "Connection", "Flavour", "LinkError", "MissionError", "MissionItem",
-    "MissionResult", "MissionType", "Param", "ParamError", "ParamResult", "SigningConfig", "TransferConfig",
-    "connect", "key_from_text",
-]

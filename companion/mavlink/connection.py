@@ -1,8 +1,8 @@
 """One call to be talking to an autopilot: open the link, heartbeat, find the autopilot, the services.
 
-    async with await connect("udpout:127.0.0.1:14550") as vehicle:
-        roll = await vehicle.params.get("ROLL_LIMIT_DEG")
-        fence = await vehicle.mission.download(MissionType.FENCE)
+async with await connect("udpout:127.0.0.1:14550") as vehicle:
+    roll = await vehicle.params.get("ROLL_LIMIT_DEG")
+    fence = await vehicle.mission.download(MissionType.FENCE)
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ class Connection:
         await self.heartbeat.stop()
         await self.link.close()
 
-    async def __aenter__(self) -> "Connection":
+    async def __aenter__(self) -> Connection:
         return self
 
     async def __aexit__(self, *exc) -> None:
@@ -55,8 +55,9 @@ class Connection:
 
 async def connect(url: str, config: ConnectConfig = ConnectConfig()) -> Connection:
     """Open `url`, start our heartbeat, wait for the autopilot's; raises ConnectError or HeartbeatError."""
-    link = await Link.connect(url, system_id=config.system_id, component_id=config.component_id,
-                              signing=config.signing)
+    link = await Link.connect(
+        url, system_id=config.system_id, component_id=config.component_id, signing=config.signing
+    )
     heartbeat = Heartbeat(link, target_system=config.target_system)
     heartbeat.start()
     try:
@@ -65,5 +66,11 @@ async def connect(url: str, config: ConnectConfig = ConnectConfig()) -> Connecti
         await heartbeat.stop()
         await link.close()
         raise
-    return Connection(link, heartbeat, autopilot, Params(link, autopilot, config.params),
-                      Telemetry(link, autopilot), MissionClient(link, autopilot, config.transfer))
+    return Connection(
+        link,
+        heartbeat,
+        autopilot,
+        Params(link, autopilot, config.params),
+        Telemetry(link, autopilot),
+        MissionClient(link, autopilot, config.transfer),
+    )

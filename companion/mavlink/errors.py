@@ -16,8 +16,10 @@ from __future__ import annotations
 
 from enum import Enum
 
+from companion.errors import CompanionError
 
-class LinkError(Exception):
+
+class LinkError(CompanionError):
     """A MAVLink operation that did not succeed; `result` says why."""
 
     def __init__(self, result: Enum, detail: str = "") -> None:

@@ -37,9 +37,9 @@ def read(msg: mavlink.MAVLink_message, ext: Extension) -> int:
     buf = msg.get_msgbuf()
     if not buf or buf[0] != mavlink.PROTOCOL_MARKER_V2:
         return 0
-    payload = bytes(buf[_HEADER_V2:_HEADER_V2 + buf[1]])
+    payload = bytes(buf[_HEADER_V2 : _HEADER_V2 + buf[1]])
     size = struct.calcsize(ext.fmt)
-    field = payload[ext.offset:ext.offset + size].ljust(size, b"\0")
+    field = payload[ext.offset : ext.offset + size].ljust(size, b"\0")
     return struct.unpack(ext.fmt, field)[0]
 
 
@@ -52,5 +52,5 @@ def pack(msg: mavlink.MAVLink_message, mav: mavlink.MAVLink, values: list[tuple[
         end = ext.offset + len(data)
         if len(payload) < end:
             payload.extend(b"\0" * (end - len(payload)))
-        payload[ext.offset:end] = data
+        payload[ext.offset : end] = data
     return msg._pack(mav, msg.crc_extra, bytes(payload))

@@ -13,8 +13,14 @@ from companion.mavlink.errors import LinkError
 from companion.mavlink.link import Link, Message
 
 _NOT_AUTOPILOTS = {mavlink.MAV_AUTOPILOT_INVALID}
-_NOT_VEHICLES = {mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_TYPE_GIMBAL,
-                 mavlink.MAV_TYPE_CAMERA, mavlink.MAV_TYPE_ADSB, mavlink.MAV_TYPE_ANTENNA_TRACKER}
+_NOT_VEHICLES = {
+    mavlink.MAV_TYPE_GCS,
+    mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+    mavlink.MAV_TYPE_GIMBAL,
+    mavlink.MAV_TYPE_CAMERA,
+    mavlink.MAV_TYPE_ADSB,
+    mavlink.MAV_TYPE_ANTENNA_TRACKER,
+}
 
 
 class HeartbeatResult(Enum):
@@ -57,13 +63,16 @@ class Autopilot:
         return entry.name.removeprefix("MAV_TYPE_").lower() if entry else str(self.vehicle_type)
 
     @classmethod
-    def from_heartbeat(cls, msg: Message) -> "Autopilot":
+    def from_heartbeat(cls, msg: Message) -> Autopilot:
         return cls(msg.get_srcSystem(), msg.get_srcComponent(), int(msg.autopilot), int(msg.type))
 
 
 def is_autopilot_heartbeat(msg: Message) -> bool:
-    return (msg.get_type() == "HEARTBEAT" and msg.autopilot not in _NOT_AUTOPILOTS
-            and msg.type not in _NOT_VEHICLES)
+    return (
+        msg.get_type() == "HEARTBEAT"
+        and msg.autopilot not in _NOT_AUTOPILOTS
+        and msg.type not in _NOT_VEHICLES
+    )
 
 
 class Heartbeat:
@@ -101,7 +110,10 @@ class Heartbeat:
             return
         if self.autopilot is None:
             self.autopilot = Autopilot.from_heartbeat(msg)
-        elif msg.get_srcSystem() != self.autopilot.system_id or msg.get_srcComponent() != self.autopilot.component_id:
+        elif (
+            msg.get_srcSystem() != self.autopilot.system_id
+            or msg.get_srcComponent() != self.autopilot.component_id
+        ):
             return
         self.last_seen = time.monotonic()
         self.found.set()
@@ -122,8 +134,11 @@ class Heartbeat:
             self._task = None
 
     def send_once(self) -> None:
-        self.link.send(self.link.mav.heartbeat_encode(
-            self.mav_type, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE))
+        self.link.send(
+            self.link.mav.heartbeat_encode(
+                self.mav_type, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE
+            )
+        )
 
     async def _run(self) -> None:
         while True:
@@ -142,6 +157,8 @@ class Heartbeat:
             async with asyncio.timeout(timeout_s):
                 await self.found.wait()
         except TimeoutError:
-            raise HeartbeatError(HeartbeatResult.NO_AUTOPILOT, f"no autopilot heartbeat in {timeout_s:g} s") from None
+            raise HeartbeatError(
+                HeartbeatResult.NO_AUTOPILOT, f"no autopilot heartbeat in {timeout_s:g} s"
+            ) from None
         assert self.autopilot is not None
         return self.autopilot

@@ -8,7 +8,7 @@ for the item's command.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -72,7 +72,7 @@ class MissionItem:
     def is_global(self) -> bool:
         return self.frame in _GLOBAL_FRAMES
 
-    def with_seq(self, seq: int) -> "MissionItem":
+    def with_seq(self, seq: int) -> MissionItem:
         return replace(self, seq=seq)
 
     # ---- wire conversion: the only place that knows about 1e7 ----
@@ -103,7 +103,7 @@ class MissionItem:
         )
 
     @classmethod
-    def from_msg(cls, msg) -> "MissionItem":
+    def from_msg(cls, msg) -> MissionItem:
         """From MISSION_ITEM_INT (scaled) or legacy MISSION_ITEM (float degrees)."""
         frame = int(msg.frame)
         is_int = msg.get_type() == "MISSION_ITEM_INT"
@@ -124,8 +124,9 @@ class MissionItem:
             mission_type=int(getattr(msg, "mission_type", MISSION)),
         )
 
-    def same_as(self, other: "MissionItem", tol_deg: float = 2e-7, tol_m: float = 1e-3) -> bool:
+    def same_as(self, other: MissionItem, tol_deg: float = 2e-7, tol_m: float = 1e-3) -> bool:
         """Equal as a vehicle stores it: lat/lon to the 1e7 grid, floats to float32."""
+
         def close(a: float, b: float, tol: float) -> bool:
             if math.isnan(a) and math.isnan(b):
                 return True

@@ -13,8 +13,8 @@ subscribes *before* it sends the request, so no reply can slip past it.
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Callable, Iterable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -41,7 +41,7 @@ class LinkStats:
 class Subscription:
     """A queue of matching messages; use as a context manager so it is always removed."""
 
-    def __init__(self, link: "Link", types: frozenset[str], predicate: Predicate | None) -> None:
+    def __init__(self, link: Link, types: frozenset[str], predicate: Predicate | None) -> None:
         self._link = link
         self.types = types
         self.predicate = predicate
@@ -64,7 +64,7 @@ class Subscription:
     def close(self) -> None:
         self._link._subscriptions.discard(self)
 
-    def __enter__(self) -> "Subscription":
+    def __enter__(self) -> Subscription:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -114,7 +114,7 @@ class Link:
         system_id: int = 1,
         component_id: int = MAV_COMP_ID_ONBOARD_COMPUTER,
         signing: SigningConfig | None = None,
-    ) -> "Link":
+    ) -> Link:
         """Open a pymavlink-style connection string (`udpin:`, `udpout:`, `tcp:`, `tcpin:`, `/dev/ttyX,BAUD`)."""
         transport = await open_transport(parse_url(url))
         return cls(transport, system_id=system_id, component_id=component_id, signing=signing)
@@ -186,7 +186,7 @@ class Link:
         self.transport.close()
         await asyncio.sleep(0)
 
-    async def __aenter__(self) -> "Link":
+    async def __aenter__(self) -> Link:
         return self
 
     async def __aexit__(self, *exc) -> None:
@@ -195,15 +195,21 @@ class Link:
 
 def from_system(system_id: int, component_id: int | None = None) -> Predicate:
     """A predicate: the message comes from this system (and component)."""
+
     def check(msg: Message) -> bool:
-        return msg.get_srcSystem() == system_id and (component_id is None or msg.get_srcComponent() == component_id)
+        return msg.get_srcSystem() == system_id and (
+            component_id is None or msg.get_srcComponent() == component_id
+        )
+
     return check
 
 
 def addressed_to(link: Link) -> Predicate:
     """A predicate: the message has no target, or targets this link's system (and component, or all)."""
+
     def check(msg: Message) -> bool:
         ts = getattr(msg, "target_system", 0)
         tc = getattr(msg, "target_component", 0)
         return ts in (0, link.system_id) and tc in (0, link.component_id)
+
     return check

@@ -20,17 +20,18 @@ MISSION_ACK(OPERATION_CANCELLED) to the vehicle and leaves no task behind.
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from enum import Enum, IntEnum
-from typing import Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.mavlink import extensions
 from companion.mavlink.errors import LinkError
-from companion.mavlink.heartbeat import Autopilot, Flavour
+from companion.mavlink.heartbeat import Autopilot
 from companion.mavlink.items import MissionItem, renumber
 from companion.mavlink.link import Link, Message, addressed_to, from_system
+from companion.transfer.compare import plans_equal
 
 Progress = Callable[[int, int], None]
 
@@ -79,7 +80,9 @@ def result_of_ack(code: int) -> MissionResult:
 class MissionError(LinkError):
     """A mission, fence or rally transfer that did not succeed; `.result` says why."""
 
-    def __init__(self, result: MissionResult, detail: str = "", mission_type: MissionType | None = None) -> None:
+    def __init__(
+        self, result: MissionResult, detail: str = "", mission_type: MissionType | None = None
+    ) -> None:
         self.mission_type = mission_type
         prefix = f"{mission_type.name.lower()} " if mission_type is not None else ""
         super().__init__(result, prefix + detail)
@@ -115,8 +118,12 @@ class MissionClient:
 
     def _subscribe(self, mission_type: MissionType, *types: str):
         def match(msg: Message) -> bool:
-            return (self._from_vehicle(msg) and self._to_us(msg)
-                    and int(getattr(msg, "mission_type", 0)) == int(mission_type))
+            return (
+                self._from_vehicle(msg)
+                and self._to_us(msg)
+                and int(getattr(msg, "mission_type", 0)) == int(mission_type)
+            )
+
         return self.link.subscribe(*types, predicate=match)
 
     @property
@@ -124,18 +131,23 @@ class MissionClient:
         return self.autopilot.system_id, self.autopilot.component_id
 
     def _cancel(self, mission_type: MissionType) -> None:
-        self.link.send(self.link.mav.mission_ack_encode(*self._target, mavlink.MAV_MISSION_OPERATION_CANCELLED,
-                                                        int(mission_type)))
+        self.link.send(
+            self.link.mav.mission_ack_encode(
+                *self._target, mavlink.MAV_MISSION_OPERATION_CANCELLED, int(mission_type)
+            )
+        )
 
     # ---- download ----
 
-    async def download(self, mission_type: MissionType = MissionType.MISSION,
-                       progress: Progress | None = None) -> list[MissionItem]:
+    async def download(
+        self, mission_type: MissionType = MissionType.MISSION, progress: Progress | None = None
+    ) -> list[MissionItem]:
         """The vehicle's plan of this type, items numbered 0..n-1 (ArduPilot's mission: seq 0 is home)."""
         return (await self.download_with_id(mission_type, progress)).items
 
-    async def download_with_id(self, mission_type: MissionType = MissionType.MISSION,
-                               progress: Progress | None = None) -> Download:
+    async def download_with_id(
+        self, mission_type: MissionType = MissionType.MISSION, progress: Progress | None = None
+    ) -> Download:
         async with self._lock:
             return await self._guarded(mission_type, self._download(mission_type, progress))
 
@@ -147,13 +159,19 @@ class MissionClient:
             raise
 
     async def _download(self, mission_type: MissionType, progress: Progress | None) -> Download:
-        cfg = self.config
         mt = int(mission_type)
-        with self._subscribe(mission_type, "MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_ACK") as sub:
+        with self._subscribe(
+            mission_type, "MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_ACK"
+        ) as sub:
             request_list = self.link.mav.mission_request_list_encode(*self._target, mt)
             self.link.send(request_list)
-            count_msg = await self._await(sub, mission_type, ("MISSION_COUNT",), lambda: self.link.send(request_list),
-                                          "no MISSION_COUNT")
+            count_msg = await self._await(
+                sub,
+                mission_type,
+                ("MISSION_COUNT",),
+                lambda: self.link.send(request_list),
+                "no MISSION_COUNT",
+            )
             count = int(count_msg.count)
             opaque_id = extensions.read(count_msg, extensions.COUNT_OPAQUE_ID)
             items: dict[int, MissionItem] = {}
@@ -161,8 +179,13 @@ class MissionClient:
                 request = self.link.mav.mission_request_int_encode(*self._target, seq, mt)
                 self.link.send(request)
                 while seq not in items:
-                    msg = await self._await(sub, mission_type, ("MISSION_ITEM_INT", "MISSION_ITEM"),
-                                            lambda r=request: self.link.send(r), f"no item {seq} of {count}")
+                    msg = await self._await(
+                        sub,
+                        mission_type,
+                        ("MISSION_ITEM_INT", "MISSION_ITEM"),
+                        lambda r=request: self.link.send(r),
+                        f"no item {seq} of {count}",
+                    )
                     if 0 <= msg.seq < count and msg.seq not in items:
                         items[int(msg.seq)] = MissionItem.from_msg(msg)
                 if progress is not None:
@@ -170,8 +193,9 @@ class MissionClient:
             self.link.send(self.link.mav.mission_ack_encode(*self._target, mavlink.MAV_MISSION_ACCEPTED, mt))
         return Download([replace(items[i], mission_type=mt) for i in range(count)], opaque_id)
 
-    async def _await(self, sub, mission_type: MissionType, wanted: tuple[str, ...],
-                     resend: Callable[[], None], what: str) -> Message:
+    async def _await(
+        self, sub, mission_type: MissionType, wanted: tuple[str, ...], resend: Callable[[], None], what: str
+    ) -> Message:
         """The next message of a wanted type, resending on timeout; vehicle NACKs raise."""
         tries = 0
         while True:
@@ -180,21 +204,28 @@ class MissionClient:
             except TimeoutError:
                 tries += 1
                 if tries > self.config.retries:
-                    raise MissionError(MissionResult.TIMEOUT, f"{what} after {tries} tries",
-                                       mission_type) from None
+                    raise MissionError(
+                        MissionResult.TIMEOUT, f"{what} after {tries} tries", mission_type
+                    ) from None
                 resend()
                 continue
             if msg.get_type() in wanted:
                 return msg
-            if msg.get_type() == "MISSION_ACK" and msg.type not in (mavlink.MAV_MISSION_ACCEPTED,
-                                                                   mavlink.MAV_MISSION_INVALID_SEQUENCE):
+            if msg.get_type() == "MISSION_ACK" and msg.type not in (
+                mavlink.MAV_MISSION_ACCEPTED,
+                mavlink.MAV_MISSION_INVALID_SEQUENCE,
+            ):
                 # INVALID_SEQUENCE is ArduPilot's answer to a repeated item: a late echo, never the end
                 raise MissionError(result_of_ack(msg.type), "refused by the vehicle", mission_type)
 
     # ---- upload ----
 
-    async def upload(self, items: list[MissionItem], mission_type: MissionType = MissionType.MISSION,
-                     progress: Progress | None = None) -> int:
+    async def upload(
+        self,
+        items: list[MissionItem],
+        mission_type: MissionType = MissionType.MISSION,
+        progress: Progress | None = None,
+    ) -> int:
         """Replace the vehicle's plan of this type; returns the vehicle's opaque id of it (0 if none).
 
         Items are renumbered 0..n-1 and given this mission type. For an
@@ -205,7 +236,9 @@ class MissionClient:
         async with self._lock:
             return await self._guarded(mission_type, self._upload(plan, mission_type, progress))
 
-    async def _upload(self, plan: list[MissionItem], mission_type: MissionType, progress: Progress | None) -> int:
+    async def _upload(
+        self, plan: list[MissionItem], mission_type: MissionType, progress: Progress | None
+    ) -> int:
         cfg = self.config
         mt = int(mission_type)
         n = len(plan)
@@ -226,9 +259,16 @@ class MissionClient:
                         continue
                     if highest == n - 1 and cfg.verify_lost_ack:
                         return await self._verify(plan, mission_type)
-                    echoes = " (the vehicle answered repeats with INVALID_SEQUENCE)" if saw_invalid_sequence else ""
-                    raise MissionError(MissionResult.TIMEOUT, f"upload stalled after item {highest} of {n}{echoes}",
-                                       mission_type)
+                    echoes = (
+                        " (the vehicle answered repeats with INVALID_SEQUENCE)"
+                        if saw_invalid_sequence
+                        else ""
+                    )
+                    raise MissionError(
+                        MissionResult.TIMEOUT,
+                        f"upload stalled after item {highest} of {n}{echoes}",
+                        mission_type,
+                    ) from None
                 kind = msg.get_type()
                 if kind in ("MISSION_REQUEST", "MISSION_REQUEST_INT"):
                     seq = int(msg.seq)
@@ -257,10 +297,14 @@ class MissionClient:
         try:
             got = await self._download(mission_type, None)
         except MissionError:
-            raise MissionError(MissionResult.TIMEOUT, "final ack lost and read-back failed", mission_type) from None
+            raise MissionError(
+                MissionResult.TIMEOUT, "final ack lost and read-back failed", mission_type
+            ) from None
         if plans_equal(plan, got.items, mission_type, self.autopilot):
             return got.opaque_id
-        raise MissionError(MissionResult.TIMEOUT, "final ack lost and the vehicle holds another plan", mission_type)
+        raise MissionError(
+            MissionResult.TIMEOUT, "final ack lost and the vehicle holds another plan", mission_type
+        )
 
     # ---- clear ----
 
@@ -271,17 +315,11 @@ class MissionClient:
             with self._subscribe(mission_type, "MISSION_ACK") as sub:
                 clear = self.link.mav.mission_clear_all_encode(*self._target, mt)
                 self.link.send(clear)
-                ack = await self._await(sub, mission_type, ("MISSION_ACK",), lambda: self.link.send(clear),
-                                        "no MISSION_ACK to MISSION_CLEAR_ALL")
+                ack = await self._await(
+                    sub,
+                    mission_type,
+                    ("MISSION_ACK",),
+                    lambda: self.link.send(clear),
+                    "no MISSION_ACK to MISSION_CLEAR_ALL",
+                )
                 assert ack.type == mavlink.MAV_MISSION_ACCEPTED
-
-
-def plans_equal(sent: list[MissionItem], stored: list[MissionItem], mission_type: MissionType,
-                autopilot: Autopilot | None = None) -> bool:
-    """Item-by-item equality as a vehicle stores items; ArduPilot's mission seq 0 (home) is not compared."""
-    if len(sent) != len(stored):
-        return False
-    skip_home = (mission_type == MissionType.MISSION and autopilot is not None
-                 and autopilot.flavour is Flavour.ARDUPILOT)
-    pairs = list(zip(renumber(sent), stored))[1 if skip_home else 0:]
-    return all(a.same_as(b) for a, b in pairs)

@@ -51,7 +51,7 @@ def decode(raw: float, param_type: int, encoding: Encoding) -> int | float:
     if encoding is Encoding.CAST:
         return int(round(raw))
     data = struct.pack("<f", raw)
-    return struct.unpack(fmt, data[:struct.calcsize(fmt)])[0]
+    return struct.unpack(fmt, data[: struct.calcsize(fmt)])[0]
 
 
 def encode(value: int | float, param_type: int, encoding: Encoding) -> float:

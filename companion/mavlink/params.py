@@ -6,12 +6,9 @@ casts integers to float, PX4 copies their bytes.
 
 from __future__ import annotations
 
-import asyncio
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
-from typing import Callable
-
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.mavlink import param_codec
 from companion.mavlink.errors import LinkError
@@ -65,12 +62,18 @@ class Params:
         self._is_ours = from_system(autopilot.system_id, autopilot.component_id)
 
     def _param(self, msg: Message) -> Param:
-        return Param(_name(msg), param_codec.decode(msg.param_value, msg.param_type, self.encoding),
-                     int(msg.param_type), int(msg.param_index), int(msg.param_count))
+        return Param(
+            _name(msg),
+            param_codec.decode(msg.param_value, msg.param_type, self.encoding),
+            int(msg.param_type),
+            int(msg.param_index),
+            int(msg.param_count),
+        )
 
     def _subscribe(self, name: str | None = None):
         def match(msg: Message) -> bool:
             return self._is_ours(msg) and (name is None or _name(msg) == name)
+
         return self.link.subscribe("PARAM_VALUE", predicate=match)
 
     async def get(self, name: str) -> Param:
@@ -80,13 +83,16 @@ class Params:
         ap = self.autopilot
         with self._subscribe(name) as sub:
             for _ in range(self.config.retries + 1):
-                self.link.send(self.link.mav.param_request_read_encode(ap.system_id, ap.component_id,
-                                                                      name.encode(), -1))
+                self.link.send(
+                    self.link.mav.param_request_read_encode(ap.system_id, ap.component_id, name.encode(), -1)
+                )
                 try:
                     return self._param(await sub.get(self.config.timeout_s))
                 except TimeoutError:
                     continue
-        raise ParamError(ParamResult.NOT_FOUND, f"{name}: no PARAM_VALUE after {self.config.retries + 1} reads")
+        raise ParamError(
+            ParamResult.NOT_FOUND, f"{name}: no PARAM_VALUE after {self.config.retries + 1} reads"
+        )
 
     async def get_all(self, progress: Callable[[int, int], None] | None = None) -> dict[str, Param]:
         """Read the whole table: PARAM_REQUEST_LIST, then missing indices one by one."""
@@ -102,14 +108,19 @@ class Params:
                 except TimeoutError:
                     misses += 1
                     if misses > self.config.retries:
-                        raise ParamError(ParamResult.TIMEOUT,
-                                         f"{len(got)} of {count if count is not None else '?'} parameters") from None
+                        raise ParamError(
+                            ParamResult.TIMEOUT,
+                            f"{len(got)} of {count if count is not None else '?'} parameters",
+                        ) from None
                     if count is None:
                         self.link.send(self.link.mav.param_request_list_encode(ap.system_id, ap.component_id))
                     else:
                         for index in [i for i in range(count) if i not in got][:20]:
-                            self.link.send(self.link.mav.param_request_read_encode(
-                                ap.system_id, ap.component_id, b"", index))
+                            self.link.send(
+                                self.link.mav.param_request_read_encode(
+                                    ap.system_id, ap.component_id, b"", index
+                                )
+                            )
                     continue
                 param = self._param(msg)
                 if param.index < 0 or param.index >= 0xFFFF:
@@ -132,14 +143,19 @@ class Params:
         ap = self.autopilot
         with self._subscribe(name) as sub:
             for _ in range(self.config.retries + 1):
-                self.link.send(self.link.mav.param_set_encode(ap.system_id, ap.component_id, name.encode(),
-                                                             raw, param_type))
+                self.link.send(
+                    self.link.mav.param_set_encode(
+                        ap.system_id, ap.component_id, name.encode(), raw, param_type
+                    )
+                )
                 try:
                     echo = self._param(await sub.get(self.config.timeout_s))
                 except TimeoutError:
                     continue
                 expected = param_codec.decode(raw, param_type, self.encoding)
                 if echo.value != expected:
-                    raise ParamError(ParamResult.VALUE_REJECTED, f"{name}: asked {value}, vehicle has {echo.value}")
+                    raise ParamError(
+                        ParamResult.VALUE_REJECTED, f"{name}: asked {value}, vehicle has {echo.value}"
+                    )
                 return echo
         raise ParamError(ParamResult.TIMEOUT, f"{name}: no PARAM_VALUE echo")

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.errors import InputError
+
 _EPOCH_2015 = 1420070400
 
 
@@ -38,7 +40,7 @@ class SigningConfig:
 
     def __post_init__(self) -> None:
         if len(self.key) != 32:
-            raise ValueError("a MAVLink signing key is 32 bytes")
+            raise InputError(f"signing key: a MAVLink signing key is 32 bytes, got {len(self.key)}")
 
     def apply(self, mav: mavlink.MAVLink) -> None:
         """Set up pymavlink's signing state on `mav`."""

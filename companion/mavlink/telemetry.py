@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import asyncio
+from collections.abc import AsyncIterator
 from dataclasses import dataclass
 from enum import Enum
-from typing import AsyncIterator
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -43,10 +42,18 @@ class Position:
     time_boot_ms: int
 
     @classmethod
-    def from_msg(cls, msg: Message) -> "Position":
-        return cls(msg.lat / _E7, msg.lon / _E7, msg.alt / 1000.0, msg.relative_alt / 1000.0,
-                   msg.vx / 100.0, msg.vy / 100.0, msg.vz / 100.0,
-                   None if msg.hdg == 65535 else msg.hdg / 100.0, int(msg.time_boot_ms))
+    def from_msg(cls, msg: Message) -> Position:
+        return cls(
+            msg.lat / _E7,
+            msg.lon / _E7,
+            msg.alt / 1000.0,
+            msg.relative_alt / 1000.0,
+            msg.vx / 100.0,
+            msg.vy / 100.0,
+            msg.vz / 100.0,
+            None if msg.hdg == 65535 else msg.hdg / 100.0,
+            int(msg.time_boot_ms),
+        )
 
 
 @dataclass(frozen=True)
@@ -56,7 +63,7 @@ class Home:
     alt_msl_m: float
 
     @classmethod
-    def from_msg(cls, msg: Message) -> "Home":
+    def from_msg(cls, msg: Message) -> Home:
         return cls(msg.latitude / _E7, msg.longitude / _E7, msg.altitude / 1000.0)
 
 
@@ -72,11 +79,15 @@ class MissionCurrent:
     rally_id: int
 
     @classmethod
-    def from_msg(cls, msg: Message) -> "MissionCurrent":
-        return cls(int(msg.seq), int(msg.total), int(msg.mission_state),
-                   extensions.read(msg, extensions.CURRENT_MISSION_ID),
-                   extensions.read(msg, extensions.CURRENT_FENCE_ID),
-                   extensions.read(msg, extensions.CURRENT_RALLY_ID))
+    def from_msg(cls, msg: Message) -> MissionCurrent:
+        return cls(
+            int(msg.seq),
+            int(msg.total),
+            int(msg.mission_state),
+            extensions.read(msg, extensions.CURRENT_MISSION_ID),
+            extensions.read(msg, extensions.CURRENT_FENCE_ID),
+            extensions.read(msg, extensions.CURRENT_RALLY_ID),
+        )
 
 
 @dataclass(frozen=True)
@@ -102,7 +113,11 @@ class Telemetry:
         self._statustext_id = 0
 
     def _on_message(self, msg: Message) -> None:
-        if self._is_ours(msg) and msg.get_type() in ("GLOBAL_POSITION_INT", "HOME_POSITION", "MISSION_CURRENT"):
+        if self._is_ours(msg) and msg.get_type() in (
+            "GLOBAL_POSITION_INT",
+            "HOME_POSITION",
+            "MISSION_CURRENT",
+        ):
             self.latest[msg.get_type()] = msg
 
     def close(self) -> None:
@@ -123,8 +138,14 @@ class Telemetry:
         ap = self.autopilot
         with self.link.subscribe(msg_type, predicate=self._is_ours) as sub:
             try:
-                await command_long(self.link, (ap.system_id, ap.component_id), mavlink.MAV_CMD_REQUEST_MESSAGE,
-                                   (msg_id,), timeout_s=max(timeout_s / 6, 0.1), retries=2)
+                await command_long(
+                    self.link,
+                    (ap.system_id, ap.component_id),
+                    mavlink.MAV_CMD_REQUEST_MESSAGE,
+                    (msg_id,),
+                    timeout_s=max(timeout_s / 6, 0.1),
+                    retries=2,
+                )
             except CommandError as exc:
                 raise TelemetryError(TelemetryResult.DENIED, f"{msg_type}: {exc}") from exc
             try:
@@ -134,7 +155,9 @@ class Telemetry:
 
     async def position(self, timeout_s: float = 3.0, fresh: bool = False) -> Position:
         """The vehicle's position (GLOBAL_POSITION_INT), requested when not streamed."""
-        msg = await self._get("GLOBAL_POSITION_INT", mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, timeout_s, fresh)
+        msg = await self._get(
+            "GLOBAL_POSITION_INT", mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, timeout_s, fresh
+        )
         return Position.from_msg(msg)
 
     async def home(self, timeout_s: float = 3.0, fresh: bool = False) -> Home:
@@ -162,7 +185,9 @@ class Telemetry:
                 parts.append(text)
                 if len(text) < _STATUSTEXT_LEN:
                     del chunks[msg_id]
-                    yield StatusText(int(msg.severity), "".join(parts), msg.get_srcSystem(), msg.get_srcComponent())
+                    yield StatusText(
+                        int(msg.severity), "".join(parts), msg.get_srcSystem(), msg.get_srcComponent()
+                    )
 
     def send_statustext(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
         """Send a STATUSTEXT to the ground station; long text goes in chunks sharing one id."""
@@ -171,9 +196,12 @@ class Telemetry:
             self.link.send(self.link.mav.statustext_encode(severity, data.ljust(_STATUSTEXT_LEN, b"\0")))
             return
         self._statustext_id = self._statustext_id % 65535 + 1
-        pieces = [data[i:i + _STATUSTEXT_LEN] for i in range(0, len(data), _STATUSTEXT_LEN)]
+        pieces = [data[i : i + _STATUSTEXT_LEN] for i in range(0, len(data), _STATUSTEXT_LEN)]
         if len(pieces[-1]) == _STATUSTEXT_LEN:
             pieces.append(b"")
         for seq, piece in enumerate(pieces):
-            self.link.send(self.link.mav.statustext_encode(severity, piece.ljust(_STATUSTEXT_LEN, b"\0"),
-                                                           self._statustext_id, seq))
+            self.link.send(
+                self.link.mav.statustext_encode(
+                    severity, piece.ljust(_STATUSTEXT_LEN, b"\0"), self._statustext_id, seq
+                )
+            )

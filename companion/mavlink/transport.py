@@ -12,8 +12,9 @@ from __future__ import annotations
 import asyncio
 import os
 import termios
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Protocol
 
 from companion.mavlink.errors import ConnectError, ConnectResult
 
@@ -125,7 +126,7 @@ class UdpTransport(_Base, asyncio.DatagramProtocol):
 
 
 class _TcpConnection(asyncio.Protocol):
-    def __init__(self, owner: "TcpTransport") -> None:
+    def __init__(self, owner: TcpTransport) -> None:
         self.owner = owner
         self.transport: asyncio.Transport | None = None
 
@@ -169,8 +170,11 @@ class TcpTransport(_Base):
         return None
 
 
-_BAUDS = {b: getattr(termios, f"B{b}") for b in (9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600, 1500000)
-          if hasattr(termios, f"B{b}")}
+_BAUDS = {
+    b: getattr(termios, f"B{b}")
+    for b in (9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600, 1500000)
+    if hasattr(termios, f"B{b}")
+}
 
 
 class SerialTransport(_Base):

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from companion.geodesy import GeoPoint, to_enu, to_geodetic
+from companion.geo.geodesy import GeoPoint, to_enu, to_geodetic
 from companion.mavlink.items import MissionItem
 
 
@@ -66,8 +66,13 @@ def step(state: State, target: tuple[float, float, float], limits: Limits, dt: f
     dist = limits.speed_mps * dt
     dz = target[2] - state.up_m
     dz = max(-limits.sink_mps * dt, min(limits.climb_mps * dt, dz))
-    return State(state.east_m + dist * math.sin(heading), state.north_m + dist * math.cos(heading),
-                 state.up_m + dz, heading, state.t_s + dt)
+    return State(
+        state.east_m + dist * math.sin(heading),
+        state.north_m + dist * math.cos(heading),
+        state.up_m + dz,
+        heading,
+        state.t_s + dt,
+    )
 
 
 def reached(state: State, target: tuple[float, float, float], limits: Limits) -> bool:
@@ -94,7 +99,11 @@ def mission_targets(items: list[MissionItem], home: GeoPoint) -> list[tuple[int,
         if item.command in (mavlink.MAV_CMD_NAV_LAND, mavlink.MAV_CMD_NAV_VTOL_LAND):
             alt = home.alt_m
         lat, lon = item.lat_deg, item.lon_deg
-        if item.command in (mavlink.MAV_CMD_NAV_TAKEOFF, mavlink.MAV_CMD_NAV_VTOL_TAKEOFF) and lat == 0 and lon == 0:
+        if (
+            item.command in (mavlink.MAV_CMD_NAV_TAKEOFF, mavlink.MAV_CMD_NAV_VTOL_TAKEOFF)
+            and lat == 0
+            and lon == 0
+        ):
             lat, lon = (rows[-1][0], rows[-1][1]) if rows else (home.lat_deg, home.lon_deg)
         rows.append((lat, lon, alt))
         seqs.append(item.seq)
@@ -104,8 +113,14 @@ def mission_targets(items: list[MissionItem], home: GeoPoint) -> list[tuple[int,
     return out
 
 
-def fly(items: list[MissionItem], home: GeoPoint, limits: Limits, dt: float = 0.2,
-        start: State = State(), max_time_s: float = 7200.0) -> list[TrackPoint]:
+def fly(
+    items: list[MissionItem],
+    home: GeoPoint,
+    limits: Limits,
+    dt: float = 0.2,
+    start: State = State(),
+    max_time_s: float = 7200.0,
+) -> list[TrackPoint]:
     """The track of flying `items` (seq 0 = home) from `start`, recorded every step."""
     states: list[tuple[State, int]] = [(start, -1)]
     state = start
@@ -121,5 +136,7 @@ def to_track(states: list[tuple[State, int]], home: GeoPoint) -> list[TrackPoint
         return []
     enu = np.array([(s.east_m, s.north_m, s.up_m) for s, _ in states])
     lla = to_geodetic(enu, home)
-    return [TrackPoint(s.t_s, float(p[0]), float(p[1]), float(p[2]), math.degrees(s.heading_rad) % 360, seq)
-            for (s, seq), p in zip(states, lla)]
+    return [
+        TrackPoint(s.t_s, float(p[0]), float(p[1]), float(p[2]), math.degrees(s.heading_rad) % 360, seq)
+        for (s, seq), p in zip(states, lla)
+    ]

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import time
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -56,16 +56,29 @@ def plan_id(items: list[MissionItem]) -> int:
     """A CRC32 of the stored items, never 0 (0 means "no id" in MAVLink 2 extensions)."""
     crc = 0
     for it in items:
-        crc = zlib.crc32(repr((it.frame, it.command, it.autocontinue, it.params,
-                               round(it.lat_deg * 1e7), round(it.lon_deg * 1e7), it.alt_m)).encode(), crc)
+        crc = zlib.crc32(
+            repr(
+                (
+                    it.frame,
+                    it.command,
+                    it.autocontinue,
+                    it.params,
+                    round(it.lat_deg * 1e7),
+                    round(it.lon_deg * 1e7),
+                    it.alt_m,
+                )
+            ).encode(),
+            crc,
+        )
     return crc or 0xFFFFFFFF
 
 
 class MissionServer:
     """Mission, fence and rally storage answering the mission protocol on a link."""
 
-    def __init__(self, link: Link, home_item: Callable[[], MissionItem],
-                 config: MissionServerConfig | None = None) -> None:
+    def __init__(
+        self, link: Link, home_item: Callable[[], MissionItem], config: MissionServerConfig | None = None
+    ) -> None:
         self.link = link
         self.config = config or MissionServerConfig()
         self.home_item = home_item
@@ -86,7 +99,9 @@ class MissionServer:
 
     def set_items(self, mission_type: int, items: list[MissionItem]) -> None:
         """Store a plan directly, as if uploaded (mission: item 0 is taken as home's place)."""
-        self.stores[mission_type] = [replace(it, seq=i, mission_type=mission_type) for i, it in enumerate(items)]
+        self.stores[mission_type] = [
+            replace(it, seq=i, mission_type=mission_type) for i, it in enumerate(items)
+        ]
         self._changed(mission_type)
 
     def _changed(self, mission_type: int) -> None:
@@ -100,8 +115,11 @@ class MissionServer:
         self.link.send(msg, [(extensions.ACK_OPAQUE_ID, self.ids[mission_type])])
 
     def _request(self, up: _Upload) -> None:
-        encode = self.link.mav.mission_request_int_encode if self.config.request_int else \
-            self.link.mav.mission_request_encode
+        encode = (
+            self.link.mav.mission_request_int_encode
+            if self.config.request_int
+            else self.link.mav.mission_request_encode
+        )
         self.link.send(encode(up.sysid, up.compid, up.next_seq, up.mission_type))
         up.last_request = time.monotonic()
 
@@ -123,19 +141,28 @@ class MissionServer:
             return
         mission_type = int(getattr(msg, "mission_type", MISSION))
         if mission_type not in _TYPES:
-            self._ack(msg.get_srcSystem(), msg.get_srcComponent(), mavlink.MAV_MISSION_UNSUPPORTED, mission_type)
+            self._ack(
+                msg.get_srcSystem(), msg.get_srcComponent(), mavlink.MAV_MISSION_UNSUPPORTED, mission_type
+            )
             return
         handler(msg, mission_type)
 
     def _on_request_list(self, msg: Message, mission_type: int) -> None:
         count = len(self.items(mission_type))
-        out = self.link.mav.mission_count_encode(msg.get_srcSystem(), msg.get_srcComponent(), count, mission_type)
+        out = self.link.mav.mission_count_encode(
+            msg.get_srcSystem(), msg.get_srcComponent(), count, mission_type
+        )
         self.link.send(out, [(extensions.COUNT_OPAQUE_ID, self.ids[mission_type])])
 
     def _on_request(self, msg: Message, mission_type: int) -> None:
         items = self.items(mission_type)
         if not 0 <= msg.seq < len(items):
-            self._ack(msg.get_srcSystem(), msg.get_srcComponent(), mavlink.MAV_MISSION_INVALID_SEQUENCE, mission_type)
+            self._ack(
+                msg.get_srcSystem(),
+                msg.get_srcComponent(),
+                mavlink.MAV_MISSION_INVALID_SEQUENCE,
+                mission_type,
+            )
             return
         out = items[msg.seq].to_msg(msg.get_srcSystem(), msg.get_srcComponent())
         if msg.get_type() == "MISSION_REQUEST":
@@ -158,7 +185,7 @@ class MissionServer:
             self._ack(sysid, compid, mavlink.MAV_MISSION_ACCEPTED, mission_type)
             return
         if mission_type == MISSION and self.config.mission_in_place:
-            del self.stores[MISSION][msg.count:]  # ArduPilot truncates at the start of an upload
+            del self.stores[MISSION][msg.count :]  # ArduPilot truncates at the start of an upload
             self._changed(MISSION)
         self.upload = _Upload(mission_type, int(msg.count), sysid, compid)
         self.events.append(("upload_started", mission_type, int(msg.count)))
@@ -204,8 +231,11 @@ class MissionServer:
 
     def _on_ack(self, msg: Message, mission_type: int) -> None:
         up = self.upload
-        if (up is not None and up.mission_type == mission_type
-                and msg.type == mavlink.MAV_MISSION_OPERATION_CANCELLED):
+        if (
+            up is not None
+            and up.mission_type == mission_type
+            and msg.type == mavlink.MAV_MISSION_OPERATION_CANCELLED
+        ):
             self.upload = None  # the sender gave up; what was written in place stays
             self.events.append(("upload_cancelled", mission_type, up.next_seq))
 
@@ -226,7 +256,19 @@ class MissionServer:
 def _legacy_item(msg_int: Message, item: MissionItem) -> Message:
     """MISSION_ITEM (float lat/lon in degrees) for a legacy MISSION_REQUEST."""
     return mavlink.MAVLink_mission_item_message(
-        msg_int.target_system, msg_int.target_component, msg_int.seq, msg_int.frame, msg_int.command,
-        msg_int.current, msg_int.autocontinue, msg_int.param1, msg_int.param2, msg_int.param3, msg_int.param4,
-        item.lat_deg if item.is_global else float(msg_int.x), item.lon_deg if item.is_global else float(msg_int.y),
-        msg_int.z, msg_int.mission_type)
+        msg_int.target_system,
+        msg_int.target_component,
+        msg_int.seq,
+        msg_int.frame,
+        msg_int.command,
+        msg_int.current,
+        msg_int.autocontinue,
+        msg_int.param1,
+        msg_int.param2,
+        msg_int.param3,
+        msg_int.param4,
+        item.lat_deg if item.is_global else float(msg_int.x),
+        item.lon_deg if item.is_global else float(msg_int.y),
+        msg_int.z,
+        msg_int.mission_type,
+    )

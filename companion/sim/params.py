@@ -18,7 +18,9 @@ class SimParam:
 class ParamServer:
     """An ordered parameter table answering PARAM_REQUEST_LIST / _READ and PARAM_SET."""
 
-    def __init__(self, link: Link, table: tuple[tuple[str, float, int], ...], encoding: param_codec.Encoding) -> None:
+    def __init__(
+        self, link: Link, table: tuple[tuple[str, float, int], ...], encoding: param_codec.Encoding
+    ) -> None:
         self.link = link
         self.encoding = encoding
         self.params: list[SimParam] = [SimParam(n, v, t) for n, v, t in table]
@@ -30,20 +32,30 @@ class ParamServer:
     def set(self, name: str, value: int | float) -> None:
         """Change a value locally (tests, the operator), as if set over MAVLink."""
         p = self.params[self._index[name]]
-        p.value = param_codec.decode(param_codec.encode(value, p.param_type, self.encoding), p.param_type,
-                                     self.encoding)
+        p.value = param_codec.decode(
+            param_codec.encode(value, p.param_type, self.encoding), p.param_type, self.encoding
+        )
 
     def _send(self, index: int) -> None:
         p = self.params[index]
-        self.link.send(self.link.mav.param_value_encode(
-            p.name.encode(), param_codec.encode(p.value, p.param_type, self.encoding), p.param_type,
-            len(self.params), index))
+        self.link.send(
+            self.link.mav.param_value_encode(
+                p.name.encode(),
+                param_codec.encode(p.value, p.param_type, self.encoding),
+                p.param_type,
+                len(self.params),
+                index,
+            )
+        )
 
     def handle(self, msg: Message) -> None:
         kind = msg.get_type()
         if kind not in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             return
-        if msg.target_system not in (0, self.link.system_id) or msg.target_component not in (0, self.link.component_id):
+        if msg.target_system not in (0, self.link.system_id) or msg.target_component not in (
+            0,
+            self.link.component_id,
+        ):
             return
         if kind == "PARAM_REQUEST_LIST":
             for i in range(len(self.params)):

@@ -51,44 +51,84 @@ class Profile:
             else:
                 speed = float(values["TRIM_ARSPD_CM"]) / 100.0
                 roll = math.radians(float(values["LIM_ROLL_CD"]) / 100.0)
-            radius = speed ** 2 / (G * math.tan(roll))
+            radius = speed**2 / (G * math.tan(roll))
             climb = float(values.get("TECS_CLMB_MAX", 5.0))
             sink = float(values.get("TECS_SINK_MAX", 5.0))
             accept = max(float(values.get("WP_RADIUS", 90)), radius * 0.5)
             return Limits(speed, radius, climb, sink, accept)
         speed = float(values["WPNAV_SPEED"]) / 100.0
         accel = float(values["WPNAV_ACCEL"]) / 100.0
-        radius = speed ** 2 / accel
-        return Limits(speed, radius, float(values.get("WPNAV_SPEED_UP", 250)) / 100.0,
-                      float(values.get("WPNAV_SPEED_DN", 150)) / 100.0, float(values["WPNAV_RADIUS"]) / 100.0)
+        radius = speed**2 / accel
+        return Limits(
+            speed,
+            radius,
+            float(values.get("WPNAV_SPEED_UP", 250)) / 100.0,
+            float(values.get("WPNAV_SPEED_DN", 150)) / 100.0,
+            float(values["WPNAV_RADIUS"]) / 100.0,
+        )
 
 
 PLANE = Profile(
-    "plane", mavlink.MAV_TYPE_FIXED_WING,
-    tuple(_COMMON[:2] + [
-        ("ROLL_LIMIT_DEG", 45.0, F), ("PTCH_LIM_MAX_DEG", 20.0, F), ("PTCH_LIM_MIN_DEG", -25.0, F),
-        ("AIRSPEED_CRUISE", 22.0, F), ("AIRSPEED_MIN", 12, I16), ("AIRSPEED_MAX", 30, I16),
-        ("TECS_CLMB_MAX", 5.0, F), ("TECS_SINK_MAX", 5.0, F), ("TECS_VERT_ACC", 7.0, F), ("WP_RADIUS", 90, I16), ("WP_LOITER_RAD", 60, I16),
-    ] + _FENCE),
+    "plane",
+    mavlink.MAV_TYPE_FIXED_WING,
+    tuple(
+        _COMMON[:2]
+        + [
+            ("ROLL_LIMIT_DEG", 45.0, F),
+            ("PTCH_LIM_MAX_DEG", 20.0, F),
+            ("PTCH_LIM_MIN_DEG", -25.0, F),
+            ("AIRSPEED_CRUISE", 22.0, F),
+            ("AIRSPEED_MIN", 12, I16),
+            ("AIRSPEED_MAX", 30, I16),
+            ("TECS_CLMB_MAX", 5.0, F),
+            ("TECS_SINK_MAX", 5.0, F),
+            ("TECS_VERT_ACC", 7.0, F),
+            ("WP_RADIUS", 90, I16),
+            ("WP_LOITER_RAD", 60, I16),
+        ]
+        + _FENCE
+    ),
     custom_mode_auto=10,
 )
 
 PLANE_LEGACY = Profile(  # ArduPlane before 4.5: centidegrees and cm/s
-    "plane-legacy", mavlink.MAV_TYPE_FIXED_WING,
-    tuple(_COMMON[:2] + [
-        ("LIM_ROLL_CD", 4500, I16), ("LIM_PITCH_MAX", 2000, I16), ("LIM_PITCH_MIN", -2500, I16),
-        ("TRIM_ARSPD_CM", 2200, I32), ("ARSPD_FBW_MIN", 12, I16), ("ARSPD_FBW_MAX", 30, I16),
-        ("TECS_CLMB_MAX", 5.0, F), ("TECS_SINK_MAX", 5.0, F), ("TECS_VERT_ACC", 7.0, F), ("WP_RADIUS", 90, I16), ("WP_LOITER_RAD", 60, I16),
-    ] + _FENCE),
+    "plane-legacy",
+    mavlink.MAV_TYPE_FIXED_WING,
+    tuple(
+        _COMMON[:2]
+        + [
+            ("LIM_ROLL_CD", 4500, I16),
+            ("LIM_PITCH_MAX", 2000, I16),
+            ("LIM_PITCH_MIN", -2500, I16),
+            ("TRIM_ARSPD_CM", 2200, I32),
+            ("ARSPD_FBW_MIN", 12, I16),
+            ("ARSPD_FBW_MAX", 30, I16),
+            ("TECS_CLMB_MAX", 5.0, F),
+            ("TECS_SINK_MAX", 5.0, F),
+            ("TECS_VERT_ACC", 7.0, F),
+            ("WP_RADIUS", 90, I16),
+            ("WP_LOITER_RAD", 60, I16),
+        ]
+        + _FENCE
+    ),
     custom_mode_auto=10,
 )
 
 COPTER = Profile(
-    "copter", mavlink.MAV_TYPE_QUADROTOR,
-    tuple(_COMMON[:2] + [
-        ("WPNAV_SPEED", 1000.0, F), ("WPNAV_ACCEL", 250.0, F), ("WPNAV_RADIUS", 200.0, F),
-        ("WPNAV_SPEED_UP", 250.0, F), ("WPNAV_SPEED_DN", 150.0, F), ("ANGLE_MAX", 3000, I16),
-    ] + _FENCE),
+    "copter",
+    mavlink.MAV_TYPE_QUADROTOR,
+    tuple(
+        _COMMON[:2]
+        + [
+            ("WPNAV_SPEED", 1000.0, F),
+            ("WPNAV_ACCEL", 250.0, F),
+            ("WPNAV_RADIUS", 200.0, F),
+            ("WPNAV_SPEED_UP", 250.0, F),
+            ("WPNAV_SPEED_DN", 150.0, F),
+            ("ANGLE_MAX", 3000, I16),
+        ]
+        + _FENCE
+    ),
     custom_mode_auto=3,
 )
 

@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from companion.geodesy import GeoPoint, to_enu
+from companion.errors import InputError
+from companion.geo.geodesy import GeoPoint
 from companion.mavlink import extensions, param_codec
 from companion.mavlink.items import FENCE, MISSION, RALLY, MissionItem
 from companion.mavlink.link import Link, Message
@@ -35,10 +36,15 @@ from companion.sim.profiles import PROFILES, Profile
 
 DEFAULT_HOME = GeoPoint(-35.363262, 149.165237, 584.0)  # ArduPilot SITL's CMAC
 
-_CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
-                 | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-                 | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-                 | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT)
+_CAPABILITIES = (
+    mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+)
 
 
 @dataclass
@@ -62,7 +68,9 @@ class SimVehicle:
     def __init__(self, config: SimConfig | None = None, faults: Faults | None = None) -> None:
         self.config = config or SimConfig()
         if self.config.profile not in PROFILES:
-            raise ValueError(f"unknown profile {self.config.profile!r}; choose from {', '.join(PROFILES)}")
+            raise InputError(
+                f"sim profile {self.config.profile!r}: unknown; choose from {', '.join(PROFILES)}"
+            )
         self.profile: Profile = PROFILES[self.config.profile]
         self.faults = faults or Faults()
         self.link: Link | None = None
@@ -82,7 +90,11 @@ class SimVehicle:
 
     @property
     def autopilot_id(self) -> int:
-        return mavlink.MAV_AUTOPILOT_PX4 if self.config.identity == "px4" else mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+        return (
+            mavlink.MAV_AUTOPILOT_PX4
+            if self.config.identity == "px4"
+            else mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+        )
 
     @property
     def home(self) -> GeoPoint:
@@ -90,20 +102,29 @@ class SimVehicle:
 
     def home_item(self) -> MissionItem:
         h = self.config.home
-        return MissionItem(seq=0, command=mavlink.MAV_CMD_NAV_WAYPOINT, frame=mavlink.MAV_FRAME_GLOBAL,
-                           lat_deg=h.lat_deg, lon_deg=h.lon_deg, alt_m=h.alt_m)
+        return MissionItem(
+            seq=0,
+            command=mavlink.MAV_CMD_NAV_WAYPOINT,
+            frame=mavlink.MAV_FRAME_GLOBAL,
+            lat_deg=h.lat_deg,
+            lon_deg=h.lon_deg,
+            alt_m=h.alt_m,
+        )
 
     # ---- lifetime ----
 
-    async def start(self, url: str = "udpin:127.0.0.1:14550") -> "SimVehicle":
+    async def start(self, url: str = "udpin:127.0.0.1:14550") -> SimVehicle:
         """Open the endpoint and start answering and streaming."""
         inner = await open_transport(parse_url(url))
         transport = FaultyTransport(inner, self.faults, self.config.seed)
         signing = None
         if self.config.signing_key is not None:
-            signing = SigningConfig(self.config.signing_key, accept_all_unsigned=not self.config.require_signing)
-        self.link = Link(transport, system_id=self.config.system_id, component_id=self.config.component_id,
-                         signing=signing)
+            signing = SigningConfig(
+                self.config.signing_key, accept_all_unsigned=not self.config.require_signing
+            )
+        self.link = Link(
+            transport, system_id=self.config.system_id, component_id=self.config.component_id, signing=signing
+        )
         encoding = param_codec.encoding_for(self.autopilot_id)
         self.params = ParamServer(self.link, self.profile.params, encoding)
         for name, value in self._param_overrides.items():
@@ -112,8 +133,10 @@ class SimVehicle:
         for mission_type, items in self._preload.items():
             self.missions.set_items(mission_type, items)
         self.link.add_listener(self._on_message)
-        self._tasks = [asyncio.create_task(self._stream(), name="sim-stream"),
-                       asyncio.create_task(self._tick(), name="sim-tick")]
+        self._tasks = [
+            asyncio.create_task(self._stream(), name="sim-stream"),
+            asyncio.create_task(self._tick(), name="sim-tick"),
+        ]
         return self
 
     async def stop(self) -> None:
@@ -128,7 +151,7 @@ class SimVehicle:
         if self.link is not None:
             await self.link.close()
 
-    async def __aenter__(self) -> "SimVehicle":
+    async def __aenter__(self) -> SimVehicle:
         return self
 
     async def __aexit__(self, *exc) -> None:
@@ -178,7 +201,9 @@ class SimVehicle:
             self.params.set(name, value)
 
     def limits(self) -> kinematics.Limits:
-        values = self.params.values() if self.params is not None else {n: v for n, v, _ in self.profile.params}
+        values = (
+            self.params.values() if self.params is not None else {n: v for n, v, _ in self.profile.params}
+        )
         return self.profile.limits(values)
 
     # ---- flying ----
@@ -187,8 +212,9 @@ class SimVehicle:
         """The whole stored mission flown in simulated time at once (no sockets, no waiting)."""
         return kinematics.fly(self.mission, self.home, self.limits(), dt)
 
-    async def fly_mission(self, dt: float = 0.2, time_scale: float = 20.0, max_time_s: float = 7200.0
-                          ) -> list[kinematics.TrackPoint]:
+    async def fly_mission(
+        self, dt: float = 0.2, time_scale: float = 20.0, max_time_s: float = 7200.0
+    ) -> list[kinematics.TrackPoint]:
         """Fly the stored mission in AUTO, `time_scale` times faster than real time, streaming position.
 
         The mission is read once at the start; the flown track is recorded in
@@ -240,8 +266,11 @@ class SimVehicle:
             pass
         else:
             result = mavlink.MAV_RESULT_UNSUPPORTED
-        self.link.send(self.link.mav.command_ack_encode(msg.command, result, 0, 0, msg.get_srcSystem(),
-                                                        msg.get_srcComponent()))
+        self.link.send(
+            self.link.mav.command_ack_encode(
+                msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
+            )
+        )
         if send_after is not None:
             self._send_message(send_after)
 
@@ -255,22 +284,54 @@ class SimVehicle:
         if msg_id == mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
             hdg = math.degrees(self.state.heading_rad) % 360
             return mav.global_position_int_encode(
-                boot_ms, round(lat * 1e7), round(lon * 1e7), round(alt * 1000), round((alt - h.alt_m) * 1000),
+                boot_ms,
+                round(lat * 1e7),
+                round(lon * 1e7),
+                round(alt * 1000),
+                round((alt - h.alt_m) * 1000),
                 round(speed * math.cos(self.state.heading_rad) * 100),
-                round(speed * math.sin(self.state.heading_rad) * 100), 0, round(hdg * 100) % 36000)
+                round(speed * math.sin(self.state.heading_rad) * 100),
+                0,
+                round(hdg * 100) % 36000,
+            )
         if msg_id == mavlink.MAVLINK_MSG_ID_HOME_POSITION:
-            return mav.home_position_encode(round(h.lat_deg * 1e7), round(h.lon_deg * 1e7), round(h.alt_m * 1000),
-                                            0, 0, 0, [1, 0, 0, 0], 0, 0, 0, int(time.time() * 1e6))
+            return mav.home_position_encode(
+                round(h.lat_deg * 1e7),
+                round(h.lon_deg * 1e7),
+                round(h.alt_m * 1000),
+                0,
+                0,
+                0,
+                [1, 0, 0, 0],
+                0,
+                0,
+                0,
+                int(time.time() * 1e6),
+            )
         if msg_id == mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-            return mav.autopilot_version_encode(_CAPABILITIES, (4 << 24) | (5 << 16) | (0 << 8) | 255, 0, 0, 0,
-                                                [0] * 8, [0] * 8, [0] * 8, 0x1209, 0x5740, 1)
+            return mav.autopilot_version_encode(
+                _CAPABILITIES,
+                (4 << 24) | (5 << 16) | (0 << 8) | 255,
+                0,
+                0,
+                0,
+                [0] * 8,
+                [0] * 8,
+                [0] * 8,
+                0x1209,
+                0x5740,
+                1,
+            )
         if msg_id == mavlink.MAVLINK_MSG_ID_SYS_STATUS:
             sensors = 0x3FFFFF
             return mav.sys_status_encode(sensors, sensors, sensors, 100, 12600, 100, 90, 0, 0, 0, 0, 0, 0)
         if msg_id == mavlink.MAVLINK_MSG_ID_MISSION_CURRENT:
-            return mav.mission_current_encode(self.current_seq, len(self.mission),
-                                              mavlink.MISSION_STATE_ACTIVE if self.auto else
-                                              mavlink.MISSION_STATE_NOT_STARTED, 0)
+            return mav.mission_current_encode(
+                self.current_seq,
+                len(self.mission),
+                mavlink.MISSION_STATE_ACTIVE if self.auto else mavlink.MISSION_STATE_NOT_STARTED,
+                0,
+            )
         return None
 
     def _send_message(self, msg_id: int) -> None:
@@ -280,9 +341,14 @@ class SimVehicle:
             return
         if msg_id == mavlink.MAVLINK_MSG_ID_MISSION_CURRENT:
             ids = self.missions.ids
-            self.link.send(msg, [(extensions.CURRENT_MISSION_ID, ids[MISSION]),
-                                 (extensions.CURRENT_FENCE_ID, ids[FENCE]),
-                                 (extensions.CURRENT_RALLY_ID, ids[RALLY])])
+            self.link.send(
+                msg,
+                [
+                    (extensions.CURRENT_MISSION_ID, ids[MISSION]),
+                    (extensions.CURRENT_FENCE_ID, ids[FENCE]),
+                    (extensions.CURRENT_RALLY_ID, ids[RALLY]),
+                ],
+            )
         else:
             self.link.send(msg)
 
@@ -300,9 +366,13 @@ class SimVehicle:
         mode = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if self.auto:
             mode |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED | mavlink.MAV_MODE_FLAG_AUTO_ENABLED
-        return self.link.mav.heartbeat_encode(self.profile.mav_type, self.autopilot_id, mode,
-                                              self.profile.custom_mode_auto if self.auto else 0,
-                                              mavlink.MAV_STATE_ACTIVE if self.auto else mavlink.MAV_STATE_STANDBY)
+        return self.link.mav.heartbeat_encode(
+            self.profile.mav_type,
+            self.autopilot_id,
+            mode,
+            self.profile.custom_mode_auto if self.auto else 0,
+            mavlink.MAV_STATE_ACTIVE if self.auto else mavlink.MAV_STATE_STANDBY,
+        )
 
     async def _stream(self) -> None:
         assert self.link is not None

@@ -18,14 +18,19 @@ benchmark can share one.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
-from typing import Callable
 
 import numpy as np
 
-from ..collision import CollisionWorld
-from ..result import PlanResult, Status
-from ..scene import Scene
+# The submodules first: the wrapper functions below then take their names on the package.
+from planner.baselines.apf import plan_apf
+from planner.baselines.astar import plan_astar
+from planner.baselines.ga import plan_ga
+from planner.baselines.visgraph import plan_visgraph
+from planner.collision import CollisionWorld
+from planner.result import PlanResult, Status
+from planner.scene import Scene
 
 
 def certify(result: PlanResult, scene: Scene, world: CollisionWorld | None = None) -> PlanResult:
@@ -35,63 +40,57 @@ def certify(result: PlanResult, scene: Scene, world: CollisionWorld | None = Non
     world = world or CollisionWorld.from_scene(scene)
     path = np.asarray(result.path, float)
     reason = ""
-    if len(path) < 1 or not np.allclose(path[0], scene.start_point) or not np.allclose(path[-1], scene.goal_point):
+    if (
+        len(path) < 1
+        or not np.allclose(path[0], scene.start_point)
+        or not np.allclose(path[-1], scene.goal_point)
+    ):
         reason = "path does not run from start to goal"
     else:
         before = world.checks
         for k, (a, b) in enumerate(zip(path, path[1:])):
             if not world.segment_free(a, b):
-                reason = (f"segment {k} ({np.round(a, 3).tolist()} -> {np.round(b, 3).tolist()}) "
-                          f"leaves the bounds or comes closer than clearance {scene.vehicle.clearance:g} to an obstacle")
+                reason = (
+                    f"segment {k} ({np.round(a, 3).tolist()} -> {np.round(b, 3).tolist()}) "
+                    f"leaves the bounds or comes closer than clearance {scene.vehicle.clearance:g} to an obstacle"
+                )
                 break
         checks = world.checks - before
         stats = replace(result.stats, extra={**result.stats.extra, "certify_checks": checks})
         result = replace(result, stats=stats)
     if not reason:
         return result
-    return PlanResult.failure(Status.INVALID, reason, result.planner, result.time_s, stats=result.stats,
-                              extra={**result.extra, "rejected_path": [list(p) for p in result.path]})
+    return PlanResult.failure(
+        Status.INVALID,
+        reason,
+        result.planner,
+        result.time_s,
+        stats=result.stats,
+        extra={**result.extra, "rejected_path": [list(p) for p in result.path]},
+    )
 
 
 def astar(scene: Scene, world: CollisionWorld | None = None, **options) -> PlanResult:
     """A* on a grid (`planner.baselines.astar.plan_astar`), certified."""
-    from .astar import plan_astar
-
     return certify(plan_astar(scene, **options), scene, world)
 
 
 def apf(scene: Scene, world: CollisionWorld | None = None, **options) -> PlanResult:
     """Artificial potential field (`planner.baselines.apf.plan_apf`), certified."""
-    from .apf import plan_apf
-
     return certify(plan_apf(scene, **options), scene, world)
 
 
 def ga(scene: Scene, world: CollisionWorld | None = None, **options) -> PlanResult:
     """Genetic algorithm (`planner.baselines.ga.plan_ga`), certified."""
-    from .ga import plan_ga
-
     return certify(plan_ga(scene, **options), scene, world)
 
 
 def visgraph(scene: Scene, world: CollisionWorld | None = None, **options) -> PlanResult:
     """Exact 2D visibility graph (`planner.baselines.visgraph.plan_visgraph`), certified."""
-    from .visgraph import plan_visgraph
-
     return certify(plan_visgraph(scene, **options), scene, world)
 
 
 METHODS: dict[str, Callable[..., PlanResult]] = {"apf": apf, "astar": astar, "ga": ga, "visgraph": visgraph}
 
-
-
-def _register() -> None:
-    from ..plan import register_method
-
-    for name, fn in METHODS.items():
-        register_method(name, fn)
-
-
-_register()
 
 __all__ = ["METHODS", "apf", "astar", "certify", "ga", "visgraph"]

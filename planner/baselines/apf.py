@@ -28,8 +28,8 @@ from time import perf_counter
 
 import numpy as np
 
-from ..result import PlanResult, PlanStats, Status
-from ..scene import Scene
+from planner.result import PlanResult, PlanStats, Status
+from planner.scene import Scene
 
 NAME = "apf"
 _H = 1e-6  # central-difference step for the distance gradient
@@ -66,8 +66,16 @@ class _Field:
         return out
 
 
-def plan_apf(scene: Scene, k_att: float = 1.0, k_rep: float = 0.1, d_goal: float = 5.0, d_obs: float = 1.0,
-             step: float = 0.05, max_steps: int = 20000, patience: int = 300) -> PlanResult:
+def plan_apf(
+    scene: Scene,
+    k_att: float = 1.0,
+    k_rep: float = 0.1,
+    d_goal: float = 5.0,
+    d_obs: float = 1.0,
+    step: float = 0.05,
+    max_steps: int = 20000,
+    patience: int = 300,
+) -> PlanResult:
     """Gradient steps of length `step` down the potential of Eqs. 9-12 from start to goal.
 
     `k_att`, `k_rep` are K_a and K_r; `d_goal` is d_g* (quadratic range around
@@ -118,10 +126,24 @@ def plan_apf(scene: Scene, k_att: float = 1.0, k_rep: float = 0.1, d_goal: float
                 reason = f"stuck near {np.round(x, 3).tolist()} ({dist:.3g} from the goal): no progress in {patience} steps"
                 break
     elapsed = perf_counter() - t0
-    stats = PlanStats(expansions=len(path) - 1, extra={"distance_evaluations": field.evaluations,
-                                                       "k_att": k_att, "k_rep": k_rep, "d_goal": d_goal,
-                                                       "d_obs": d_obs, "step": step})
+    stats = PlanStats(
+        expansions=len(path) - 1,
+        extra={
+            "distance_evaluations": field.evaluations,
+            "k_att": k_att,
+            "k_rep": k_rep,
+            "d_goal": d_goal,
+            "d_obs": d_obs,
+            "step": step,
+        },
+    )
     if status is Status.OK:
         return PlanResult.from_path(path, NAME, elapsed, stats=stats)
-    return PlanResult.failure(status, reason, NAME, elapsed, stats=stats,
-                              extra={"stuck_at": path[-1].tolist(), "partial_path": [p.tolist() for p in path]})
+    return PlanResult.failure(
+        status,
+        reason,
+        NAME,
+        elapsed,
+        stats=stats,
+        extra={"stuck_at": path[-1].tolist(), "partial_path": [p.tolist() for p in path]},
+    )

@@ -23,10 +23,10 @@ from time import perf_counter
 
 import numpy as np
 
-from ..collision import CollisionWorld
-from ..result import PlanResult, PlanStats, Status
-from ..scene import Scene
-from .grid import EPS, OccupancyGrid, neighbour_offsets, rasterise
+from planner.baselines.grid import EPS, OccupancyGrid, neighbour_offsets, rasterise
+from planner.collision import CollisionWorld
+from planner.result import PlanResult, PlanStats, Status
+from planner.scene import Scene
 
 NAME = "astar"
 
@@ -49,11 +49,13 @@ def _attach(grid: OccupancyGrid, point, world_factory) -> tuple[tuple[int, ...] 
     return None, True
 
 
-def grid_search(grid: OccupancyGrid, start: tuple[int, ...], goal: tuple[int, ...]) -> tuple[list[tuple[int, ...]] | None, int]:
+def grid_search(
+    grid: OccupancyGrid, start: tuple[int, ...], goal: tuple[int, ...]
+) -> tuple[list[tuple[int, ...]] | None, int]:
     """A* from node `start` to node `goal`: the node sequence (or None) and the expansion count."""
     dim = grid.dim
     padded = np.pad(grid.margin, 1, constant_values=-np.inf)
-    strides = np.array([int(np.prod(padded.shape[k + 1:])) for k in range(dim)])
+    strides = np.array([int(np.prod(padded.shape[k + 1 :])) for k in range(dim)])
     offsets, lengths = neighbour_offsets(dim)
     steps = [int(s) for s in offsets @ strides]
     move_len = [float(v) * grid.resolution for v in lengths]
@@ -132,12 +134,22 @@ def plan_astar(scene: Scene, resolution: float = 1.0) -> PlanResult:
     extra = {"resolution": resolution, "grid_shape": list(grid.shape), "grid_s": t_grid}
     if start is None or goal is None:
         which = "start" if start is None else "goal"
-        return PlanResult.failure(Status.UNREACHABLE, f"{which} cannot join the {resolution:g}-unit grid",
-                                  NAME, perf_counter() - t0, stats=PlanStats(extra=extra))
+        return PlanResult.failure(
+            Status.UNREACHABLE,
+            f"{which} cannot join the {resolution:g}-unit grid",
+            NAME,
+            perf_counter() - t0,
+            stats=PlanStats(extra=extra),
+        )
     nodes, expansions = grid_search(grid, start, goal)
     if nodes is None:
-        return PlanResult.failure(Status.UNREACHABLE, f"no path on the {resolution:g}-unit grid", NAME,
-                                  perf_counter() - t0, stats=PlanStats(expansions=expansions, extra=extra))
+        return PlanResult.failure(
+            Status.UNREACHABLE,
+            f"no path on the {resolution:g}-unit grid",
+            NAME,
+            perf_counter() - t0,
+            stats=PlanStats(expansions=expansions, extra=extra),
+        )
     pts = [grid.point_of(n) for n in compress(nodes)]
     # The exact start and goal: prepended/appended off the lattice, replacing
     # their (equal up to rounding) node otherwise.
@@ -151,5 +163,6 @@ def plan_astar(scene: Scene, resolution: float = 1.0) -> PlanResult:
         pts[-1] = scene.goal_point
     elapsed = perf_counter() - t0
     checks = world[0].checks if world else 0
-    return PlanResult.from_path(pts, NAME, elapsed,
-                                stats=PlanStats(collision_checks=checks, expansions=expansions, extra=extra))
+    return PlanResult.from_path(
+        pts, NAME, elapsed, stats=PlanStats(collision_checks=checks, expansions=expansions, extra=extra)
+    )

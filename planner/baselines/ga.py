@@ -29,20 +29,28 @@ from time import perf_counter
 
 import numpy as np
 
-from ..result import PlanResult, PlanStats
-from ..scene import Scene
-from .grid import OccupancyGrid, rasterise
+from planner.baselines.grid import OccupancyGrid, rasterise
+from planner.result import PlanResult, PlanStats
+from planner.scene import Scene
 
 NAME = "ga"
 
 
-def _costs(genomes: np.ndarray, grid: OccupancyGrid, start: np.ndarray, goal: np.ndarray,
-           w_collision: float, w_smooth: float) -> tuple[np.ndarray, np.ndarray]:
+def _costs(
+    genomes: np.ndarray,
+    grid: OccupancyGrid,
+    start: np.ndarray,
+    goal: np.ndarray,
+    w_collision: float,
+    w_smooth: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """Cost and in-obstacle length of each individual; genomes are node indices (P, K, dim)."""
     pop = genomes.shape[0]
     pts = grid.point_of(genomes)
-    paths = np.concatenate([np.broadcast_to(start, (pop, 1, start.size)), pts,
-                            np.broadcast_to(goal, (pop, 1, goal.size))], axis=1)
+    paths = np.concatenate(
+        [np.broadcast_to(start, (pop, 1, start.size)), pts, np.broadcast_to(goal, (pop, 1, goal.size))],
+        axis=1,
+    )
     seg = np.diff(paths, axis=1)  # (P, K+1, dim)
     seg_len = np.linalg.norm(seg, axis=2)
     length = seg_len.sum(axis=1)
@@ -63,9 +71,20 @@ def _costs(genomes: np.ndarray, grid: OccupancyGrid, start: np.ndarray, goal: np
     return length + w_collision * collision + w_smooth * turns, collision
 
 
-def plan_ga(scene: Scene, population: int = 100, generations: int = 300, waypoints: int | None = None,
-            resolution: float = 1.0, seed: int = 0, crossover_rate: float = 0.9, mutation_rate: float = 0.2,
-            elite: int = 2, tournament: int = 3, w_collision: float = 100.0, w_smooth: float = 0.5) -> PlanResult:
+def plan_ga(
+    scene: Scene,
+    population: int = 100,
+    generations: int = 300,
+    waypoints: int | None = None,
+    resolution: float = 1.0,
+    seed: int = 0,
+    crossover_rate: float = 0.9,
+    mutation_rate: float = 0.2,
+    elite: int = 2,
+    tournament: int = 3,
+    w_collision: float = 100.0,
+    w_smooth: float = 0.5,
+) -> PlanResult:
     """Evolve `population` individuals of `waypoints` grid waypoints for `generations` generations."""
     t0 = perf_counter()
     rng = np.random.default_rng(seed)
@@ -119,8 +138,16 @@ def plan_ga(scene: Scene, population: int = 100, generations: int = 300, waypoin
     if len(path) == 1:
         path.append(goal)
     elapsed = perf_counter() - t0
-    stats = PlanStats(expansions=population * (generations + 1), extra={
-        "population": population, "generations": generations, "waypoints": k, "seed": seed,
-        "best_cost": float(cost[best]), "collision_length": float(collision[best]),
-        "cost_history": history[:: max(1, generations // 20)]})
+    stats = PlanStats(
+        expansions=population * (generations + 1),
+        extra={
+            "population": population,
+            "generations": generations,
+            "waypoints": k,
+            "seed": seed,
+            "best_cost": float(cost[best]),
+            "collision_length": float(collision[best]),
+            "cost_history": history[:: max(1, generations // 20)],
+        },
+    )
     return PlanResult.from_path(path, NAME, elapsed, stats=stats)

@@ -23,11 +23,12 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
-from ..scene import Scene
+from planner.errors import PlannerError
+from planner.scene import Scene
 
 Array = np.ndarray
 
@@ -92,7 +93,7 @@ def rasterise(scene: Scene, resolution: float = 1.0) -> OccupancyGrid:
     stays at the cap, which is all a move test ever needs.
     """
     if resolution <= 0:
-        raise ValueError(f"resolution must be > 0, got {resolution!r}")
+        raise PlannerError(f"grid resolution must be > 0, got {resolution!r}")
     lo = scene.bounds.lo
     hi = scene.bounds.hi
     shape = tuple(int(n) for n in np.floor((hi - lo) / resolution + 1e-9).astype(int) + 1)
@@ -116,7 +117,7 @@ def rasterise(scene: Scene, resolution: float = 1.0) -> OccupancyGrid:
     return OccupancyGrid(origin=lo.copy(), resolution=float(resolution), margin=margin, cap=float(cap))
 
 
-@lru_cache(maxsize=None)
+@cache
 def neighbour_offsets(dim: int) -> tuple[Array, Array]:
     """Integer offsets of the 8- (2D) or 26- (3D) neighbourhood and their lengths in cells."""
     offsets = np.array([d for d in itertools.product((-1, 0, 1), repeat=dim) if any(d)], dtype=int)

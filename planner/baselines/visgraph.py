@@ -39,9 +39,9 @@ from time import perf_counter
 
 import numpy as np
 
-from ..obstacles import Circle, Ellipse
-from ..result import PlanResult, PlanStats, Status
-from ..scene import Scene
+from planner.result import PlanResult, PlanStats, Status
+from planner.scene import Scene
+from planner.shapes import Circle, Ellipse
 
 NAME = "visgraph"
 
@@ -70,7 +70,9 @@ def grown_polygon(obstacle, grow: float, sides: int = 16, quad_segs: int = 4):
     from shapely.geometry import Polygon as ShapelyPolygon
 
     if isinstance(obstacle, Circle):
-        return ShapelyPolygon(_ellipse_polygon(obstacle.center, obstacle.radius + grow, obstacle.radius + grow, 0.0, sides))
+        return ShapelyPolygon(
+            _ellipse_polygon(obstacle.center, obstacle.radius + grow, obstacle.radius + grow, 0.0, sides)
+        )
     if isinstance(obstacle, Ellipse):
         base = ShapelyPolygon(_ellipse_polygon(obstacle.center, *obstacle.axes, obstacle.yaw, sides))
     else:
@@ -108,19 +110,31 @@ def plan_visgraph(scene: Scene, sides: int = 16, quad_segs: int = 4, margin: flo
     if scene.dim != 2:
         return PlanResult.failure(Status.UNREACHABLE, "visgraph is 2D only", NAME, 0.0)
     if not available():
-        return PlanResult.failure(Status.UNREACHABLE, "extremitypathfinder or shapely is not installed", NAME, 0.0)
+        return PlanResult.failure(
+            Status.UNREACHABLE, "extremitypathfinder or shapely is not installed", NAME, 0.0
+        )
     from extremitypathfinder import PolygonEnvironment
 
     domain = free_space(scene, margin, sides, quad_segs)
     if domain is None:
-        return PlanResult.failure(Status.UNREACHABLE, "no free space around the start", NAME, perf_counter() - t0)
+        return PlanResult.failure(
+            Status.UNREACHABLE, "no free space around the start", NAME, perf_counter() - t0
+        )
     boundary, holes = domain
     env = PolygonEnvironment()
     env.store(boundary, holes, validate=False)  # also prepares the visibility graph
     path, length = env.find_shortest_path(tuple(scene.start), tuple(scene.goal), verify=False)
     elapsed = perf_counter() - t0
-    stats = PlanStats(extra={"polygon_vertices": int(len(boundary) + sum(len(h) for h in holes)),
-                             "holes": len(holes), "sides": sides, "margin": margin})
+    stats = PlanStats(
+        extra={
+            "polygon_vertices": int(len(boundary) + sum(len(h) for h in holes)),
+            "holes": len(holes),
+            "sides": sides,
+            "margin": margin,
+        }
+    )
     if not path or length is None:
-        return PlanResult.failure(Status.UNREACHABLE, "no path among the grown polygons", NAME, elapsed, stats=stats)
+        return PlanResult.failure(
+            Status.UNREACHABLE, "no path among the grown polygons", NAME, elapsed, stats=stats
+        )
     return PlanResult.from_path([tuple(map(float, p)) for p in path], NAME, elapsed, stats=stats)

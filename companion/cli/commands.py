@@ -1,0 +1,307 @@
+"""The integrator subcommands: `companion params`, `mission|fence|rally download|upload|clear`, `sim`.
+
+Each is one `register_*` function that adds its parser to the subparsers and
+sets `handler`, an async function taking the parsed args and returning the
+exit status (listed in `companion.cli.main.REGISTRARS`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import signal
+import sys
+from collections.abc import Awaitable, Callable
+from pathlib import Path
+
+from companion.errors import CompanionError
+from companion.geo.fence_world import validate_fence
+from companion.mavlink.connection import ConnectConfig, Connection, connect
+from companion.mavlink.items import MissionItem
+from companion.mavlink.link import MAV_COMP_ID_ONBOARD_COMPUTER
+from companion.mavlink.mission import MissionType, TransferConfig
+from companion.mavlink.signing import SigningConfig, key_from_text
+from companion.transfer.validate import validate_items
+from companion.transfer.verified import upload_verified
+
+DEFAULT_CONNECT = "udpout:127.0.0.1:14550"
+DEFAULT_LISTEN = "udpin:127.0.0.1:14550"
+
+Handler = Callable[[argparse.Namespace], Awaitable[int]]
+
+
+class CliError(CompanionError):
+    """A user-facing failure: printed as one line."""
+
+
+# ---------------------------------------------------------------- shared options
+
+
+def add_connection_args(parser: argparse.ArgumentParser) -> None:
+    g = parser.add_argument_group("connection")
+    g.add_argument(
+        "--connect",
+        "-c",
+        metavar="URL",
+        default=DEFAULT_CONNECT,
+        help=f"autopilot link: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyX,BAUD "
+        f"(default {DEFAULT_CONNECT})",
+    )
+    g.add_argument(
+        "--signing-key",
+        metavar="KEY",
+        help="MAVLink 2 signing key: 64 hex digits or a passphrase (hashed with SHA-256)",
+    )
+    g.add_argument("--system-id", type=int, default=1, help="our MAVLink system id (default 1)")
+    g.add_argument(
+        "--component-id",
+        type=int,
+        default=MAV_COMP_ID_ONBOARD_COMPUTER,
+        help="our MAVLink component id (default 191, onboard computer; 195 is the path planner)",
+    )
+    g.add_argument(
+        "--timeout",
+        type=float,
+        default=1.5,
+        metavar="S",
+        help="mission protocol timeout per step in seconds (default 1.5)",
+    )
+    g.add_argument(
+        "--wait",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="how long to wait for the autopilot's heartbeat (default 10)",
+    )
+
+
+def connect_config(args: argparse.Namespace) -> ConnectConfig:
+    signing = SigningConfig(key_from_text(args.signing_key)) if args.signing_key else None
+    return ConnectConfig(
+        system_id=args.system_id,
+        component_id=args.component_id,
+        signing=signing,
+        heartbeat_timeout_s=args.wait,
+        transfer=TransferConfig(timeout_s=args.timeout),
+    )
+
+
+async def open_connection(args: argparse.Namespace) -> Connection:
+    return await connect(args.connect, connect_config(args))
+
+
+# ---------------------------------------------------------------- params
+
+
+def register_params(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "params",
+        help="read (or set) autopilot parameters",
+        description="Print NAME VALUE lines for the named parameters, or all of them.",
+    )
+    p.add_argument("names", nargs="*", metavar="NAME", help="parameters to read (default: all)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="write a parameter first")
+    add_connection_args(p)
+    p.set_defaults(handler=run_params)
+
+
+def _fmt_value(value: int | float) -> str:
+    return str(value) if isinstance(value, int) else f"{value:.7g}"
+
+
+async def run_params(args: argparse.Namespace) -> int:
+    sets = []
+    for text in args.set:
+        name, sep, value = text.partition("=")
+        if not sep:
+            raise CliError(f"--set {text!r}: expected NAME=VALUE")
+        try:
+            sets.append((name.strip(), float(value)))
+        except ValueError:
+            raise CliError(f"--set {text!r}: {value!r} is not a number") from None
+    async with await open_connection(args) as vehicle:
+        for name, value in sets:
+            echo = await vehicle.params.set(name, value)
+            print(f"{echo.name} {_fmt_value(echo.value)}")
+        if sets and not args.names:
+            return 0
+        if args.names:
+            params = [await vehicle.params.get(n) for n in args.names]
+        else:
+            params = list((await vehicle.params.get_all()).values())
+        for param in params:
+            print(f"{param.name} {_fmt_value(param.value)}")
+    return 0
+
+
+# ---------------------------------------------------------------- mission, fence, rally
+
+_KINDS = {"mission": MissionType.MISSION, "fence": MissionType.FENCE, "rally": MissionType.RALLY}
+
+
+def register_plan_commands(sub: argparse._SubParsersAction) -> None:
+    for kind, actions in (
+        ("mission", ("download", "upload", "clear")),
+        ("fence", ("download", "upload", "clear")),
+        ("rally", ("download", "upload", "clear")),
+    ):
+        p = sub.add_parser(
+            kind,
+            help=f"download, upload or clear the vehicle's {kind}",
+            description=f"Move the vehicle's {kind} to or from a QGroundControl .plan file"
+            + (" or a Mission Planner .waypoints file" if kind == "mission" else "")
+            + ". Uploads are read back and compared; on failure the previous "
+            f"{kind} is restored.",
+        )
+        p.add_argument("action", choices=actions)
+        p.add_argument(
+            "file",
+            nargs="?",
+            type=Path,
+            help="plan file (.plan"
+            + (" or .waypoints" if kind == "mission" else "")
+            + "); download without FILE prints the items",
+        )
+        add_connection_args(p)
+        p.set_defaults(handler=run_plan_command, kind=kind)
+
+
+def _items_of(plan, kind: str) -> list[MissionItem]:
+    return {"mission": plan.mission, "fence": plan.fence, "rally": plan.rally}[kind]
+
+
+def _print_items(items: list[MissionItem]) -> None:
+    for it in items:
+        params = " ".join(f"{p:g}" for p in it.params)
+        print(
+            f"{it.seq:4d} cmd={it.command:<5d} frame={it.frame:<2d} {it.lat_deg:.7f} {it.lon_deg:.7f} "
+            f"{it.alt_m:.2f}  params=[{params}]"
+        )
+
+
+async def run_plan_command(args: argparse.Namespace) -> int:
+    from companion.files import plans  # the plan file formats, loaded only when a file is used
+
+    kind, mission_type = args.kind, _KINDS[args.kind]
+    if args.action == "upload":
+        if args.file is None:
+            raise CliError(f"{kind} upload needs a FILE")
+        items = _items_of(plans.load_plan(args.file), kind)
+        if not items:
+            raise CliError(f"{args.file}: has no {kind} items")
+        validate_items(items, mission_type)  # before connecting: a broken rule sends nothing
+        if kind == "fence":
+            validate_fence(items)  # the service's fence rules
+    async with await open_connection(args) as vehicle:
+        if args.action == "download":
+            items = await vehicle.mission.download(mission_type)
+            if args.file is None:
+                _print_items(items)
+            else:
+                plan = plans.Plan(
+                    **{kind: items},
+                    firmware_type=vehicle.autopilot.autopilot,
+                    vehicle_type=vehicle.autopilot.vehicle_type,
+                )
+                plans.save_plan(plan, args.file)
+                print(f"{kind}: {len(items)} items saved to {args.file}", file=sys.stderr)
+        elif args.action == "upload":  # in-place writes: validate, back up, verify, restore
+            result = await upload_verified(
+                vehicle.mission,
+                items,
+                mission_type=mission_type,
+                backup_dir="geoplan-backups",
+                validate=validate_fence if kind == "fence" else None,
+            )
+            if not result.ok:
+                raise CliError(
+                    f"{kind}: {result.status.value}: {result.detail} (backup {result.backup_path})"
+                )
+            print(
+                f"{kind}: {len(result.stored)} items uploaded and verified (previous {kind} backed up to "
+                f"{result.backup_path})",
+                file=sys.stderr,
+            )
+        else:
+            await vehicle.mission.clear(mission_type)
+            print(f"{kind}: cleared", file=sys.stderr)
+    return 0
+
+
+# ---------------------------------------------------------------- sim
+
+
+def register_sim(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "sim",
+        help="run the simulated ArduPilot vehicle",
+        description="A MAVLink endpoint with ArduPilot's identity: parameters, mission, fence and "
+        "rally storage, telemetry. Runs until interrupted.",
+    )
+    p.add_argument("--profile", choices=("plane", "plane-legacy", "copter"), default="plane")
+    p.add_argument(
+        "--identity",
+        choices=("ardupilot", "px4"),
+        default="ardupilot",
+        help="autopilot identity (px4: byte-wise parameter encoding)",
+    )
+    p.add_argument(
+        "--listen",
+        metavar="URL",
+        default=DEFAULT_LISTEN,
+        help=f"endpoint: udpin:, udpout:, tcpin: HOST:PORT (default {DEFAULT_LISTEN})",
+    )
+    p.add_argument("--mission", type=Path, metavar="FILE", help="preload a mission (.plan or .waypoints)")
+    p.add_argument("--fence", type=Path, metavar="FILE", help="preload fence (and rally) from a .plan")
+    p.add_argument("--home", metavar="LAT,LON,ALT", help="home position (default ArduPilot SITL's CMAC)")
+    p.add_argument("--loss", type=float, default=0.0, metavar="P", help="packet loss each way, 0..1")
+    p.add_argument("--signing-key", metavar="KEY", help="require MAVLink 2 signing with this key")
+    p.add_argument("--fly", action="store_true", help="fly the stored mission in AUTO once it is uploaded")
+    p.set_defaults(handler=run_sim)
+
+
+async def run_sim(args: argparse.Namespace) -> int:
+    from companion.files import plans
+    from companion.geo.geodesy import GeoPoint
+    from companion.sim import Faults, SimConfig, SimVehicle
+
+    config = SimConfig(
+        profile=args.profile,
+        identity=args.identity,
+        signing_key=key_from_text(args.signing_key) if args.signing_key else None,
+    )
+    if args.home:
+        try:
+            lat, lon, alt = (float(x) for x in args.home.split(","))
+        except ValueError:
+            raise CliError(f"--home {args.home!r}: expected LAT,LON,ALT") from None
+        config.home = GeoPoint(lat, lon, alt)
+    if not 0.0 <= args.loss < 1.0:
+        raise CliError("--loss must be in [0, 1)")
+    sim = SimVehicle(config, Faults(drop_in=args.loss, drop_out=args.loss))
+    if args.mission:
+        mission = plans.load_plan(args.mission).mission
+        sim.set_plan(MissionType.MISSION, mission)
+    if args.fence:
+        plan = plans.load_plan(args.fence)
+        sim.set_plan(MissionType.FENCE, plan.fence)
+        sim.set_plan(MissionType.RALLY, plan.rally)
+    await sim.start(args.listen)
+    print(
+        f"sim: {args.profile} ({args.identity}) on {args.listen}; mission {len(sim.mission)} items, "
+        f"fence {len(sim.fence)}, rally {len(sim.rally)}; Ctrl-C to stop",
+        file=sys.stderr,
+        flush=True,
+    )
+    stop = asyncio.Event()
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, stop.set)
+    try:
+        if args.fly:
+            await sim.fly_mission(time_scale=1.0)
+            print(f"sim: mission flown, {len(sim.track)} track points", file=sys.stderr)
+        await stop.wait()
+    finally:
+        await sim.stop()
+    return 0

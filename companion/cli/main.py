@@ -1,0 +1,67 @@
+"""The `companion` command line: the parser of every subcommand, and `main`.
+
+Each subcommand is one `register_*` function (`companion.cli.commands` for
+the integrator commands, `companion.cli.service_commands` for the service's)
+that adds its parser and sets `handler`, an async function taking the parsed
+args and returning the exit status. Add a subcommand by writing one such
+function and listing it in `REGISTRARS`. Failures are one line on stderr and
+exit 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from companion.cli.commands import CliError, Handler, register_params, register_plan_commands, register_sim
+from companion.cli.service_commands import register_service_commands
+from companion.errors import CompanionError
+from companion.mavlink.errors import LinkError
+
+REGISTRARS: list[Callable[[argparse._SubParsersAction], None]] = [
+    register_params,
+    register_plan_commands,
+    register_sim,
+    register_service_commands,
+]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="companion",
+        description="geoplan companion: talk to an autopilot over MAVLink, move plans, run the simulated vehicle.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for register in REGISTRARS:
+        register(sub)
+    return parser
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    # argparse gives an optional positional (FILE) its empty value when options
+    # stand between it and the action (`mission upload --connect URL FILE`).
+    if len(extra) == 1 and not extra[0].startswith("-") and getattr(args, "file", "") is None:
+        args.file = Path(extra[0])
+    elif extra:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    handler: Handler = args.handler
+    try:
+        return asyncio.run(handler(args))
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:  # output piped into `head` and the like
+        return 0
+    except (LinkError, CliError, CompanionError, OSError, ValueError) as exc:
+        message = str(exc) or type(exc).__name__
+        print(f"companion {args.command}: error: {message}", file=sys.stderr)
+        return 1

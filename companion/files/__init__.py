@@ -1,0 +1,1 @@
+"""Plan files: QGroundControl `.plan` and Mission Planner `.waypoints` (`plans`)."""

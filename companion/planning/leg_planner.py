@@ -1,0 +1,201 @@
+"""The seam between the companion and the planner: vehicle -> limits, fence -> world, one leg -> points.
+
+The companion knows nothing of fcl and the planner nothing of MAVLink; this
+module is the only place that calls `planner.planning`. `plan_leg` is kept to
+one small function so it follows the planner's API as that evolves.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from companion.geo.fence_world import FenceWorld
+from companion.mavlink.heartbeat import Autopilot, Flavour
+from companion.planning.flyby import FlyBy
+from companion.planning.limits import LimitsConfig, LimitsError, VehicleKind, VehicleLimits, derive_limits
+from companion.planning.mission import LegFailure, PlanLeg
+
+log = logging.getLogger("geoplan.plan")
+
+WIDEN_RETRIES = (1.0, 1.1, 1.25)  # of the extra clearance, tried in turn before the fence's own clearance
+
+Point = tuple[float, float, float]
+
+_FIXED_WING_TYPES = frozenset(
+    getattr(mavlink, name)
+    for name in (
+        "MAV_TYPE_FIXED_WING",
+        "MAV_TYPE_VTOL_DUOROTOR",
+        "MAV_TYPE_VTOL_QUADROTOR",
+        "MAV_TYPE_VTOL_TILTROTOR",
+        "MAV_TYPE_VTOL_GYRODYNE",
+        "MAV_TYPE_VTOL_RESERVED2",
+        "MAV_TYPE_VTOL_RESERVED3",
+        "MAV_TYPE_VTOL_RESERVED4",
+        "MAV_TYPE_VTOL_RESERVED5",
+    )
+    if hasattr(mavlink, name)
+)  # VTOLs fly their missions as planes
+_MULTIROTOR_TYPES = frozenset(
+    {
+        mavlink.MAV_TYPE_QUADROTOR,
+        mavlink.MAV_TYPE_COAXIAL,
+        mavlink.MAV_TYPE_HELICOPTER,
+        mavlink.MAV_TYPE_HEXAROTOR,
+        mavlink.MAV_TYPE_OCTOROTOR,
+        mavlink.MAV_TYPE_TRICOPTER,
+        mavlink.MAV_TYPE_DODECAROTOR,
+        mavlink.MAV_TYPE_DECAROTOR,
+        mavlink.MAV_TYPE_GENERIC_MULTIROTOR,
+    }
+)
+
+
+def vehicle_kind(autopilot: Autopilot, config: LimitsConfig | None = None) -> VehicleKind:
+    """Which parameter set the limits come from, by the heartbeat's autopilot and airframe.
+
+    Other airframes (rovers, boats, airships) are refused unless the config
+    fixes R1, R2 and the speed, in which case no parameter is read.
+    """
+    px4 = autopilot.flavour is Flavour.PX4
+    if autopilot.vehicle_type in _FIXED_WING_TYPES:
+        return VehicleKind.PX4_FIXED_WING if px4 else VehicleKind.ARDUPLANE
+    if autopilot.vehicle_type in _MULTIROTOR_TYPES:
+        return VehicleKind.PX4_MULTICOPTER if px4 else VehicleKind.ARDUCOPTER
+    cfg = config or LimitsConfig()
+    if cfg.r1_m is not None and cfg.r2_m is not None and cfg.speed_ms is not None:
+        return VehicleKind.ARDUCOPTER  # every limit is fixed: the kind is not consulted
+    raise LimitsError(
+        f"vehicle type {autopilot.vehicle_name} has no turning-limit parameters geoplan knows: "
+        "set limits.r1_m, limits.r2_m and limits.speed_ms in the config"
+    )
+
+
+def vehicle_limits(
+    autopilot: Autopilot, params: Mapping[str, float], config: LimitsConfig | None = None
+) -> VehicleLimits:
+    """R1, R2 and speed for this vehicle from its parameters and the config's overrides."""
+    return derive_limits(vehicle_kind(autopilot, config), params, config)
+
+
+def acceptance_radius_m(params: Mapping[str, float]) -> float:
+    """How far before a waypoint the autopilot counts it reached and turns for the next one.
+
+    ArduPlane WP_RADIUS [m], ArduCopter WP_RADIUS_M [m] (4.7) or WPNAV_RADIUS [cm], PX4 NAV_ACC_RAD [m];
+    0 when none is present.
+    """
+    for name, scale in (
+        ("WP_RADIUS_M", 1.0),
+        ("WPNAV_RADIUS", 0.01),
+        ("WP_RADIUS", 1.0),
+        ("NAV_ACC_RAD", 1.0),
+    ):
+        if name in params and math.isfinite(float(params[name])):
+            return abs(float(params[name])) * scale
+    return 0.0
+
+
+def corner_cut_m(acceptance_m: float, r1_m: float) -> float:
+    """The extra clearance for early waypoint switching: the sagitta of a chord of sqrt(2) A across an arc of radius R1.
+
+    A^2 / (4 R1) (A / 2 when A >= 2 R1) is how far inside a planned arc a
+    vehicle flies that switches waypoints `acceptance_m` early and chords
+    across the arc. The corners' lead points (companion/flyby.py) make the
+    vehicle start each turn where the planned arc starts, so on the
+    simulated plane's model the track keeps the fence's clearance without
+    it; the path keeps this much more as a buffer for what that model does
+    not have (wind, an autopilot that follows the line between waypoints or
+    scales its switching distance with the turn angle).
+    """
+    if acceptance_m <= 0 or r1_m <= 0:
+        return 0.0
+    if acceptance_m >= 2 * r1_m:
+        return acceptance_m / 2
+    return acceptance_m**2 / (4 * r1_m)
+
+
+def flyby_for(limits: VehicleLimits, params: Mapping[str, float], world: FenceWorld) -> FlyBy | None:
+    """The fixed wing's fly-by turns (acceptance radius, tightest turn) for its corners' lead points.
+
+    None for a multicopter (it slows down for its waypoints) or when no
+    acceptance radius parameter is present. See companion/flyby.py.
+    """
+    accept = acceptance_radius_m(params)
+    if not limits.kind.is_fixed_wing or accept <= 0:
+        return None
+    return FlyBy(accept, limits.tightest_turn_m, world)
+
+
+@dataclass(frozen=True)
+class LegPlanner:
+    """Plans one leg at a time in `world` with the vehicle's turning radii; the `PlanLeg` mission.py calls.
+
+    `extra_clearance_m` widens the clearance for the path (the buffer for
+    early waypoint switching, `corner_cut_m`); a leg whose ends lie within the widened
+    clearance, or that cannot be planned with it, is planned with the
+    fence's own clearance instead.
+    """
+
+    world: FenceWorld
+    r1_m: float
+    r2_m: float
+    method: str = "subgoal"
+    extra_clearance_m: float = 0.0
+
+    def __call__(self, start: Sequence[float], goal: Sequence[float]) -> list[Point] | LegFailure:
+        if self.extra_clearance_m > 0:
+            got: list[Point] | LegFailure = LegFailure("a leg end lies within the widened clearance")
+            for (
+                scale
+            ) in WIDEN_RETRIES:  # a slightly wider clearance where the search fails on a degenerate case
+                extra = self.extra_clearance_m * scale
+                wide = replace(self.world, clearance_m=self.world.clearance_m + extra)
+                if wide.violation(start) is not None or wide.violation(goal) is not None:
+                    break
+                got = plan_leg(wide, start, goal, self.r1_m, self.r2_m, self.method)
+                if not isinstance(got, LegFailure):
+                    return got
+                log.info("leg with the widened clearance (+%.1f m): %s", extra, got.reason)
+            log.info("leg: planning with the fence's clearance (%s)", got.reason)
+        return plan_leg(self.world, start, goal, self.r1_m, self.r2_m, self.method)
+
+
+def plan_leg(
+    world: FenceWorld,
+    start: Sequence[float],
+    goal: Sequence[float],
+    r1_m: float,
+    r2_m: float,
+    method: str = "subgoal",
+) -> list[Point] | LegFailure:
+    """The intermediate waypoints (ENU metres) of one leg, [] when the straight line is clear.
+
+    A leg end inside a zone (or within the clearance of one) is a
+    `LegFailure` with the zone named, as is a leg the planner cannot solve;
+    the planner's scene check (`SceneError`) propagates as an exception.
+    """
+    from planner.planning import plan  # imported here: the companion's other commands do not need fcl
+    from planner.scene import Scene
+
+    for name, point in (("start", start), ("goal", goal)):
+        why = world.violation(point)
+        if why is not None:
+            return LegFailure(
+                f"leg {name} ({point[0]:.0f} E, {point[1]:.0f} N, {point[2]:.0f} up m) is {why}"
+            )
+    scene = Scene.from_dict(world.scene(start, goal, r1_m, r2_m))
+    result = plan(scene, method=method)
+    if not result.ok:
+        return LegFailure(f"{result.status.value}: {result.reason}" if result.reason else result.status.value)
+    waypoints = result.extra.get("waypoints") if isinstance(result.extra, dict) else None
+    path = waypoints if waypoints else result.path  # the autopilot's waypoints when the planner gives them
+    return [tuple(float(c) for c in p) for p in path[1:-1]]
+
+
+def make_leg_planner(world: FenceWorld, limits: VehicleLimits, method: str = "subgoal") -> PlanLeg:
+    return LegPlanner(world, limits.r1_m, limits.r2_m, method)

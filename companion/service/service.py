@@ -1,0 +1,554 @@
+"""The onboard service: read the vehicle, plan every leg around the fence, upload verified, watch, repeat.
+
+One pass (`Service.one_pass`):
+
+1. read parameters, home, fence and mission (`read_vehicle`);
+2. plan (`plan_vehicle`, no I/O): fence -> FenceWorld, parameters -> R1/R2,
+   every leg through `leg_planner.plan_leg`, `mission.plan_mission` splices
+   the waypoints in (and, for a fixed wing, a lead point before every corner:
+   `flyby`); bad input is refused here, before anything is sent;
+3. back up, upload, read back, retry, restore (`upload.upload_verified`);
+4. tell the ground station (STATUSTEXT) and the log (`report`).
+
+Then `run` watches: MISSION_CURRENT's mission and fence ids where the
+autopilot sends them, a count check (and a full download every
+`full_check_every` polls) where it does not. A change is confirmed by
+downloading and comparing contents, so the service's own upload (whose ids
+the vehicle also announces) never triggers a replan. A fence change replans
+the operator's mission (the one the uploaded plan was made from), not the
+planned one. A lost link is reconnected with backoff; no MAVLink, planning
+or file error ends `run`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+
+from companion.errors import CompanionError
+from companion.files.plans import Plan, save_plan, with_home
+from companion.geo.fence_items import FenceError
+from companion.geo.fence_world import FenceWorld, fence_to_world
+from companion.geo.geodesy import GeoPoint
+from companion.mavlink.connection import ConnectConfig, Connection, connect
+from companion.mavlink.errors import LinkError
+from companion.mavlink.heartbeat import Autopilot, Flavour, HeartbeatError, HeartbeatResult
+from companion.mavlink.items import MissionItem
+from companion.mavlink.link import from_system
+from companion.mavlink.mission import MissionError, MissionResult, MissionType, TransferConfig
+from companion.mavlink.params import ParamConfig
+from companion.mavlink.signing import SigningConfig
+from companion.mavlink.telemetry import MissionCurrent
+from companion.planning.leg_planner import (
+    LegPlanner,
+    acceptance_radius_m,
+    corner_cut_m,
+    flyby_for,
+    vehicle_limits,
+)
+from companion.planning.limits import LimitsError, VehicleLimits
+from companion.planning.mission import MissionPlanError, PlannedMission, plan_mission
+from companion.service import report
+from companion.service.config import ServiceConfig
+from companion.transfer.compare import plans_equal
+from companion.transfer.verified import UploadOutcome, UploadStatus, upload_verified
+
+log = logging.getLogger("geoplan.service")
+
+
+class PassStatus(Enum):
+    UPLOADED = "uploaded"  # planned mission on the vehicle, verified
+    UNCHANGED = "unchanged"  # every leg already clear: nothing to upload
+    DRY_RUN = "dry_run"  # planned and written, not uploaded
+    REFUSED = "refused"  # bad fence, mission or limits, or an unreachable leg: nothing uploaded
+    RESTORED = "restored"  # upload not verified, original back and verified
+    FAILED = "failed"  # neither verified: the vehicle's mission is unknown
+    LINK_ERROR = "link_error"  # the vehicle could not be read: nothing uploaded
+
+    @property
+    def exit_code(self) -> int:
+        return {
+            PassStatus.UPLOADED: 0,
+            PassStatus.UNCHANGED: 0,
+            PassStatus.DRY_RUN: 0,
+            PassStatus.REFUSED: 2,
+            PassStatus.RESTORED: 3,
+            PassStatus.FAILED: 4,
+            PassStatus.LINK_ERROR: 1,
+        }[self]
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """Everything planning needs, as read from the vehicle."""
+
+    autopilot: Autopilot
+    params: dict[str, float]
+    home: GeoPoint
+    fence: list[MissionItem]
+    mission: list[MissionItem]  # as stored: ArduPilot's seq 0 is home
+    mission_id: int = 0  # the vehicle's opaque ids (0: none given)
+    fence_id: int = 0
+
+    @property
+    def mission_with_home(self) -> list[MissionItem]:
+        """The mission with seq 0 = home, the shape mission.py plans (PX4 stores no home item)."""
+        if self.autopilot.flavour is Flavour.ARDUPILOT:
+            return list(self.mission)
+        return with_home(self.home, list(self.mission))
+
+
+@dataclass(frozen=True)
+class Planned:
+    """The result of planning one snapshot."""
+
+    world: FenceWorld
+    limits: VehicleLimits
+    mission: PlannedMission
+    summary: report.PlanSummary
+    plan_s: float
+
+    def items_for(self, autopilot: Autopilot) -> list[MissionItem]:
+        """The items to upload (PX4: without the home item mission.py works with)."""
+        items = self.mission.items
+        return (
+            items
+            if autopilot.flavour is Flavour.ARDUPILOT
+            else [it.with_seq(i) for i, it in enumerate(items[1:])]
+        )
+
+
+class PlanRefused(CompanionError):
+    """Planning refused the input; the message is the reason for the operator."""
+
+
+@dataclass(frozen=True)
+class PassResult:
+    status: PassStatus
+    report: report.Report
+    planned: Planned | None = None
+    upload: UploadOutcome | None = None
+    plan_path: Path | None = None  # the planned mission written as a .plan (dry run, demo)
+    timings_s: dict[str, float] = field(default_factory=dict)  # read, plan, upload, total (connect excluded)
+
+    @property
+    def ok(self) -> bool:
+        return self.status.exit_code == 0
+
+
+# ---------------------------------------------------------------- planning (no I/O)
+
+
+def plan_vehicle(snap: Snapshot, config: ServiceConfig, source: list[MissionItem] | None = None) -> Planned:
+    """Plan `source` (default: the snapshot's mission) around the snapshot's fence; raises PlanRefused."""
+    t0 = time.perf_counter()
+    mission = source if source is not None else snap.mission_with_home
+    try:
+        world = fence_to_world(
+            snap.fence,
+            snap.home,
+            snap.params,
+            config.planning.margin_m,
+            circle_sagitta_m=config.planning.circle_sagitta_m,
+        )
+        limits = vehicle_limits(snap.autopilot, snap.params, config.limits)
+        # Every autopilot counts a waypoint reached its acceptance radius early and cuts the corner:
+        # the path keeps that much more clearance (a fixed wing's is large, a multirotor's a few cm).
+        cut = corner_cut_m(acceptance_radius_m(snap.params), limits.r1_m)
+        leg_planner = LegPlanner(world, limits.r1_m, limits.r2_m, config.planning.method, cut)
+        flyby = flyby_for(limits, snap.params, world)
+        planned = plan_mission(mission, snap.home, leg_planner, flyby.lead if flyby is not None else None)
+    except FenceError as exc:
+        raise PlanRefused(f"fence: {exc}") from exc
+    except LimitsError as exc:
+        raise PlanRefused(f"limits: {exc}") from exc
+    except MissionPlanError as exc:
+        raise PlanRefused(str(exc)) from exc
+    summary = report.summarize(planned, world)
+    return Planned(world, limits, planned, summary, time.perf_counter() - t0)
+
+
+def planned_plan(snap: Snapshot, planned: Planned) -> Plan:
+    """The planned mission with the fence as a QGC .plan document."""
+    return Plan(
+        home=snap.home,
+        mission=planned.mission.items,
+        fence=[it.with_seq(i) for i, it in enumerate(snap.fence)],
+        firmware_type=snap.autopilot.autopilot,
+        vehicle_type=snap.autopilot.vehicle_type,
+    )
+
+
+# ---------------------------------------------------------------- reading the vehicle
+
+
+def connect_config(config: ServiceConfig) -> ConnectConfig:
+    c = config.connection
+    key = config.signing_key()
+    return ConnectConfig(
+        system_id=c.system_id,
+        component_id=c.component_id,
+        signing=SigningConfig(key) if key is not None else None,
+        heartbeat_timeout_s=c.heartbeat_timeout_s,
+        target_system=c.target_system or None,
+        transfer=TransferConfig(timeout_s=c.transfer_timeout_s, retries=c.transfer_retries),
+        params=ParamConfig(timeout_s=c.param_timeout_s),
+    )
+
+
+async def read_vehicle(conn: Connection, timeout_s: float = 5.0) -> Snapshot:
+    """Parameters, home, fence and mission (raises LinkError)."""
+    params = {name: float(p.value) for name, p in (await conn.params.get_all()).items()}
+    fence = await conn.mission.download_with_id(MissionType.FENCE)
+    mission = await conn.mission.download_with_id(MissionType.MISSION)
+    home = _ardupilot_home(conn.autopilot, mission.items)
+    if (
+        home is None
+    ):  # PX4, or ArduPilot before home is set: HOME_POSITION (streamed about 1 Hz, or requested)
+        h = await conn.telemetry.home(timeout_s=timeout_s)
+        home = GeoPoint(h.lat_deg, h.lon_deg, h.alt_msl_m)
+    return Snapshot(
+        conn.autopilot, params, home, fence.items, mission.items, mission.opaque_id, fence.opaque_id
+    )
+
+
+def _ardupilot_home(autopilot: Autopilot, mission: list[MissionItem]) -> GeoPoint | None:
+    """ArduPilot stores home as mission seq 0 (AMSL); (0, 0) there means home is not set yet."""
+    if autopilot.flavour is not Flavour.ARDUPILOT or not mission:
+        return None
+    h = mission[0]
+    if h.lat_deg == 0.0 and h.lon_deg == 0.0:
+        return None
+    return GeoPoint(h.lat_deg, h.lon_deg, h.alt_m)
+
+
+async def plan_count(
+    conn: Connection, mission_type: MissionType, timeout_s: float = 1.5, retries: int = 2
+) -> int | None:
+    """The number of items of a plan (MISSION_COUNT only, no items): a cheap change check. None: no answer."""
+    ap = conn.autopilot
+    is_vehicle = from_system(ap.system_id, ap.component_id)
+
+    def match(msg) -> bool:
+        return is_vehicle(msg) and int(getattr(msg, "mission_type", 0)) == int(mission_type)
+
+    with conn.link.subscribe("MISSION_COUNT", predicate=match) as sub:
+        for _ in range(retries + 1):
+            conn.link.send(
+                conn.link.mav.mission_request_list_encode(ap.system_id, ap.component_id, int(mission_type))
+            )
+            try:
+                return int((await sub.get(timeout_s)).count)
+            except TimeoutError:
+                continue
+    return None
+
+
+# ---------------------------------------------------------------- the service
+
+
+@dataclass
+class _Memory:
+    """What the service knows across passes and reconnections."""
+
+    ours: list[MissionItem] | None = None  # the mission we last uploaded and verified
+    source: list[MissionItem] | None = None  # the operator's mission `ours` was planned from
+    seen_mission: list[MissionItem] | None = None  # the mission as last read
+    seen_fence: list[MissionItem] | None = None
+    mission_id: int = 0  # ids as last confirmed (0: none)
+    fence_id: int = 0
+    counts: tuple[int, int] | None = None  # (mission, fence) counts as last read
+    polls: int = 0
+
+
+class Service:
+    """The daemon: `run()` forever, or `one_pass(conn)` once."""
+
+    def __init__(self, config: ServiceConfig, *, connect_fn=connect) -> None:
+        self.config = config
+        self._connect = connect_fn
+        self.memory = _Memory()
+        self.passes: list[PassResult] = []  # every pass's result, in order (tests and status)
+        self.connection: Connection | None = None
+
+    # ---- one pass ----
+
+    async def one_pass(
+        self, conn: Connection, *, dry_run: bool = False, out_plan: str | Path | None = None
+    ) -> PassResult:
+        """Read, plan, upload verified, report. Never raises for MAVLink, planning or file errors."""
+        t0 = time.perf_counter()
+        timings: dict[str, float] = {}
+        try:
+            snap = await read_vehicle(conn)
+        except LinkError as exc:
+            return self._finish(
+                conn, PassResult(PassStatus.LINK_ERROR, report.link_error(f"reading the vehicle: {exc}"))
+            )
+        timings["read"] = time.perf_counter() - t0
+        mem = self.memory
+        ours = mem.ours is not None and plans_equal(
+            mem.ours, snap.mission, MissionType.MISSION, snap.autopilot
+        )
+        source = mem.source if ours else snap.mission_with_home
+        mem.seen_mission, mem.seen_fence = list(snap.mission), list(snap.fence)
+        mem.mission_id, mem.fence_id = snap.mission_id, snap.fence_id
+        mem.counts = (len(snap.mission), len(snap.fence))
+        log.info(
+            "vehicle: %s %s, %d parameters, home %.7f %.7f %.1f m, fence %d items, mission %d items%s",
+            snap.autopilot.flavour.value,
+            snap.autopilot.vehicle_name,
+            len(snap.params),
+            snap.home.lat_deg,
+            snap.home.lon_deg,
+            snap.home.alt_m,
+            len(snap.fence),
+            len(snap.mission),
+            " (our own upload: replanning the operator's mission)" if ours else "",
+        )
+        try:
+            planned = plan_vehicle(snap, self.config, source)
+        except PlanRefused as exc:
+            return self._finish(
+                conn, PassResult(PassStatus.REFUSED, report.refused(str(exc)), timings_s=timings)
+            )
+        except Exception as exc:  # a planner bug must not take the service down; nothing is uploaded
+            log.exception("planner failed")
+            return self._finish(
+                conn,
+                PassResult(
+                    PassStatus.REFUSED,
+                    report.refused(f"planner error: {type(exc).__name__}: {exc}"),
+                    timings_s=timings,
+                ),
+            )
+        timings["plan"] = planned.plan_s
+        log.info(
+            "limits: %s; clearance %.1f m; %d fence zones",
+            planned.limits.describe(),
+            planned.world.clearance_m,
+            len(planned.world.zones),
+        )
+        plan_path = None
+        if out_plan is not None:
+            plan_path = Path(out_plan)
+            try:
+                plan_path.parent.mkdir(parents=True, exist_ok=True)
+                save_plan(planned_plan(snap, planned), plan_path)
+                log.info("planned mission written to %s", plan_path)
+            except OSError as exc:
+                log.error("cannot write %s: %s", plan_path, exc)
+        if dry_run:
+            timings["total"] = time.perf_counter() - t0
+            return self._finish(
+                conn,
+                PassResult(
+                    PassStatus.DRY_RUN,
+                    report.planned(planned.summary, uploaded=False),
+                    planned,
+                    plan_path=plan_path,
+                    timings_s=timings,
+                ),
+            )
+        items = planned.items_for(snap.autopilot)
+        if (
+            planned.summary.inserted == 0
+            and ours is False
+            and plans_equal(items, snap.mission, MissionType.MISSION, snap.autopilot)
+        ):
+            mem.ours, mem.source = None, None
+            timings["total"] = time.perf_counter() - t0
+            return self._finish(
+                conn,
+                PassResult(
+                    PassStatus.UNCHANGED,
+                    report.unchanged(planned.summary),
+                    planned,
+                    plan_path=plan_path,
+                    timings_s=timings,
+                ),
+            )
+        if ours and plans_equal(items, snap.mission, MissionType.MISSION, snap.autopilot):
+            timings["total"] = time.perf_counter() - t0
+            return self._finish(
+                conn,
+                PassResult(
+                    PassStatus.UPLOADED,
+                    report.planned(planned.summary),
+                    planned,
+                    plan_path=plan_path,
+                    timings_s=timings,
+                ),
+            )
+        t1 = time.perf_counter()
+        try:
+            outcome = await upload_verified(
+                conn.mission,
+                items,
+                backup_dir=self.config.backup.dir,
+                original=snap.mission,
+                home=snap.home,
+                fence=snap.fence,
+                config=self.config.upload,
+                keep_backups=self.config.backup.keep,
+            )
+        except (LinkError, OSError) as exc:  # the backup could not be made: nothing was sent
+            return self._finish(
+                conn,
+                PassResult(
+                    PassStatus.LINK_ERROR,
+                    report.link_error(f"backup before upload: {exc}"),
+                    planned,
+                    timings_s=timings,
+                ),
+            )
+        timings["upload"] = time.perf_counter() - t1
+        timings["total"] = time.perf_counter() - t0
+        stored = list(outcome.stored)
+        if outcome.status is UploadStatus.UPLOADED:
+            mem.ours, mem.source = items, source
+            status, rep = PassStatus.UPLOADED, report.planned(planned.summary)
+        elif outcome.status is UploadStatus.RESTORED:
+            status, rep = PassStatus.RESTORED, report.restored(outcome.detail, outcome.backup_path)
+        else:
+            status, rep = PassStatus.FAILED, report.upload_failed(outcome.detail, outcome.backup_path)
+        if stored:
+            mem.seen_mission = stored
+        mem.mission_id = outcome.mission_id
+        mem.counts = (len(stored) if stored else len(items), len(snap.fence))
+        return self._finish(conn, PassResult(status, rep, planned, outcome, plan_path, timings))
+
+    def _finish(self, conn: Connection, result: PassResult) -> PassResult:
+        rep = result.report
+        level = {report.INFO: logging.INFO, report.NOTICE: logging.INFO, report.WARNING: logging.WARNING}.get(
+            rep.severity, logging.ERROR
+        )
+        timing = ""
+        if "total" in result.timings_s:
+            timing = " [" + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in result.timings_s.items()) + "]"
+        log.log(level, "%s%s", rep.log, timing)
+        try:
+            conn.telemetry.send_statustext(rep.text, rep.severity)
+        except Exception as exc:  # reporting must not fail the pass
+            log.warning("could not send STATUSTEXT: %s", exc)
+        self.passes.append(result)
+        return result
+
+    # ---- watching ----
+
+    async def changed(self, conn: Connection) -> str | None:
+        """Why a replan is needed (a new mission or fence from the ground station), or None.
+
+        The ids or counts only say that something may have changed; the
+        contents are downloaded and compared before a replan is called for,
+        so the vehicle announcing our own upload is not a change.
+        """
+        mem = self.memory
+        mem.polls += 1
+        suspect_mission = suspect_fence = False
+        current: MissionCurrent | None = None
+        if self.config.watch.use_plan_ids:
+            try:
+                current = await conn.telemetry.mission_current(timeout_s=3.0, fresh=True)
+            except LinkError:
+                current = None
+        if current is not None and (current.mission_id or current.fence_id):
+            suspect_mission = current.mission_id != mem.mission_id
+            suspect_fence = current.fence_id != mem.fence_id
+        else:
+            counts = (await plan_count(conn, MissionType.MISSION), await plan_count(conn, MissionType.FENCE))
+            if None in counts:
+                raise MissionError(MissionResult.TIMEOUT, "no MISSION_COUNT while watching")
+            full = mem.polls % self.config.watch.full_check_every == 0
+            suspect_mission = full or counts[0] != (mem.counts or (None, None))[0]
+            suspect_fence = full or counts[1] != (mem.counts or (None, None))[1]
+        reasons = []
+        if suspect_fence:
+            got = await conn.mission.download_with_id(MissionType.FENCE)
+            if mem.seen_fence is None or not plans_equal(mem.seen_fence, got.items, MissionType.FENCE):
+                reasons.append("new fence")
+            mem.fence_id = got.opaque_id
+        if suspect_mission:
+            got = await conn.mission.download_with_id(MissionType.MISSION)
+            if mem.seen_mission is None or not plans_equal(
+                mem.seen_mission, got.items, MissionType.MISSION, conn.autopilot
+            ):
+                reasons.append("new mission")
+            else:
+                mem.mission_id = got.opaque_id  # the vehicle announcing what we know (e.g. our upload)
+        if mem.counts is not None and not reasons:
+            mem.counts = (len(mem.seen_mission or []), len(mem.seen_fence or []))
+        return " and ".join(reasons) or None
+
+    async def _session(self, conn: Connection, stop: asyncio.Event) -> None:
+        await self.one_pass(conn)
+        poll = self.config.watch.poll_interval_s
+        while not stop.is_set():
+            try:
+                await asyncio.wait_for(stop.wait(), poll)
+                return
+            except TimeoutError:
+                pass
+            if conn.heartbeat.lost.is_set():
+                raise HeartbeatError(HeartbeatResult.NO_AUTOPILOT, "autopilot heartbeat lost")
+            why = await self.changed(conn)
+            if why:
+                log.info("%s from the ground station: replanning", why)
+                await self.one_pass(conn)
+
+    async def run(self, stop: asyncio.Event | None = None) -> None:
+        """Connect, plan, watch and replan until `stop` is set; reconnect with backoff on any link error."""
+        stop = stop or asyncio.Event()
+        w = self.config.watch
+        backoff = w.backoff_initial_s
+        url = self.config.connection.url
+        while not stop.is_set():
+            conn = None
+            try:
+                conn = await self._connect(url, connect_config(self.config))
+                self.connection = conn
+                log.info(
+                    "connected on %s to %s %s (system %d)",
+                    url,
+                    conn.autopilot.flavour.value,
+                    conn.autopilot.vehicle_name,
+                    conn.autopilot.system_id,
+                )
+                backoff = w.backoff_initial_s
+                await self._session(conn, stop)
+            except asyncio.CancelledError:
+                raise
+            except (LinkError, OSError) as exc:
+                log.warning("link to the autopilot on %s: %s; retrying in %.0f s", url, exc, backoff)
+            except Exception:  # never exit on an unexpected error: log it and start over
+                log.exception("unexpected error; retrying in %.0f s", backoff)
+            finally:
+                self.connection = None
+                if conn is not None:
+                    try:
+                        await conn.close()
+                    except Exception:
+                        pass
+            if stop.is_set():
+                break
+            try:
+                await asyncio.wait_for(stop.wait(), backoff)
+            except TimeoutError:
+                pass
+            backoff = min(backoff * 2, w.backoff_max_s)
+
+
+async def plan_once(
+    config: ServiceConfig, *, dry_run: bool = False, out_plan: str | Path | None = None, connect_fn=connect
+) -> PassResult:
+    """Connect, one pass, disconnect (`companion plan-once`)."""
+    service = Service(config, connect_fn=connect_fn)
+    conn = await connect_fn(config.connection.url, connect_config(config))
+    try:
+        return await service.one_pass(conn, dry_run=dry_run, out_plan=out_plan)
+    finally:
+        await conn.close()

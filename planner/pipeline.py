@@ -1,0 +1,227 @@
+"""The sub-goal methods: ``subgoal`` (best-first search over the paper's sub-goal alternatives, then
+shortcut, pull taut or tighten) and ``paper`` (the paper's greedy walk, Sec. 2.1 with the rules of Sec. 3),
+and the post-processing they share (corner fixes for the turning radii, certification).
+
+They are registered by name in `planner.planning`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from planner.collision import CollisionWorld
+from planner.refine.smooth import dedupe, shortcut, shortcut_indices
+from planner.refine.taut import pull_taut
+from planner.refine.tighten import tighten_path
+from planner.result import PlanResult, PlanStats, Status
+from planner.scene import Scene
+from planner.subgoal import rules as subgoal_rules
+from planner.subgoal.search import subgoal_search
+from planner.subgoal.walls import wall_bound
+
+
+def margin_for(scene: Scene) -> float:
+    """Clearance plus a small epsilon, where sub-goals sit (keeps fcl's tolerance out of the way)."""
+    span = float(np.linalg.norm(scene.bounds.hi - scene.bounds.lo))
+    return scene.vehicle.clearance + max(1e-7, 2e-6 * span)
+
+
+def _start_goal_failure(scene: Scene, world: CollisionWorld, name: str, t0: float) -> PlanResult | None:
+    for label, p in (("start", scene.start), ("goal", scene.goal)):
+        if not world.point_free(p):
+            return PlanResult.failure(
+                Status.UNREACHABLE,
+                f"the {label} is within the clearance of an obstacle",
+                name,
+                time.perf_counter() - t0,
+            )
+    return None
+
+
+def _finish(
+    scene: Scene, world: CollisionWorld, path: np.ndarray, name: str, t0: float, expansions: int, subgoals=()
+) -> PlanResult:
+    """Post-processing shared by the sub-goal methods, and the final certification."""
+    path = dedupe(path)
+    # Corner fixes for the vehicle's turning radii, one place for every method.
+    corners_kw: dict = {}
+    if scene.vehicle.r1 > 0 or (scene.dim == 3 and scene.vehicle.r2 > 0):
+        from planner.corners import TurnFailure, make_flyable
+
+        flyable = make_flyable(
+            path, world, scene.vehicle.r1, scene.vehicle.r2, replan=lambda widen: _replan_wider(scene, widen)
+        )
+        if isinstance(flyable, TurnFailure):
+            return PlanResult.failure(
+                Status.INFEASIBLE_TURN,
+                flyable.reason,
+                name,
+                time.perf_counter() - t0,
+                stats=PlanStats(world.checks, expansions),
+                corners=tuple(map(tuple, path)),
+            )
+        corners_kw = {"corners": tuple(tuple(float(x) for x in p) for p in path), "extra": flyable.extra()}
+        path = flyable.waypoints
+    elapsed = time.perf_counter() - t0
+    stats = PlanStats(collision_checks=world.checks, expansions=expansions)
+    sub = tuple(tuple(float(x) for x in p) for p in subgoals)
+    if not world.path_free(path):
+        return PlanResult.from_path(
+            path,
+            name,
+            elapsed,
+            status=Status.INVALID,
+            reason="the path fails the collision check",
+            stats=stats,
+            subgoals=sub,
+            **corners_kw,
+        )
+    return PlanResult.from_path(path, name, elapsed, stats=stats, subgoals=sub, **corners_kw)
+
+
+def _replan_wider(scene: Scene, widen: float) -> np.ndarray | None:
+    """The sub-goal path with every obstacle grown by `widen` more: a wider detour for corner fixes."""
+    wide = CollisionWorld(scene.obstacles, scene.vehicle.clearance + widen, scene.dim, scene.bounds)
+    if not (wide.point_free(scene.start) and wide.point_free(scene.goal)):
+        return None
+    found = subgoal_search(
+        wide,
+        scene.start_point,
+        scene.goal_point,
+        subgoal_rules.candidates,
+        margin_for(scene) + widen,
+        lower_bound=_lower_bound(scene, scene.vehicle.clearance + widen),
+        bound_after=WALL_BOUND_AFTER,
+    )
+    return None if found.path is None else shortcut(wide, found.path)
+
+
+WALL_BOUND_AFTER = 10  # expansions the straight line gets before the wall bound is built
+
+
+class _LazyWallBound:
+    """The search's distance-to-goal bound round the full-height walls (`planner.subgoal.walls`), built on first use."""
+
+    def __init__(self, scene: Scene, clearance: float):
+        self.scene, self.clearance, self.bound, self.built = scene, clearance, None, False
+
+    def __call__(self, p) -> float:
+        if not self.built:
+            self.built = True
+            self.bound = wall_bound(
+                self.scene.obstacles, self.clearance, self.scene.bounds, self.scene.goal_point
+            )
+        if self.bound is None:
+            return math.dist(tuple(p), tuple(self.scene.goal_point))
+        return self.bound(p)
+
+
+def _lower_bound(scene: Scene, clearance: float):
+    """The search's lower bound in 3D (none in 2D): see `_LazyWallBound` and `subgoal_search(bound_after=...)`."""
+    return _LazyWallBound(scene, clearance) if scene.dim == 3 else None
+
+
+def plan_subgoal(
+    scene: Scene, max_expansions: int = 20000, time_limit_s: float = 5.0, smooth: bool = True
+) -> PlanResult:
+    """Best-first search over sub-goal alternatives, then shortcutting."""
+    t0 = time.perf_counter()
+    world = CollisionWorld.from_scene(scene)
+    failed = _start_goal_failure(scene, world, "subgoal", t0)
+    if failed:
+        return failed
+    found = subgoal_search(
+        world,
+        scene.start_point,
+        scene.goal_point,
+        subgoal_rules.candidates,
+        margin_for(scene),
+        max_expansions=max_expansions,
+        time_limit_s=time_limit_s,
+        lower_bound=_lower_bound(scene, scene.vehicle.clearance),
+        bound_after=WALL_BOUND_AFTER,
+    )
+    if found.path is None:
+        return PlanResult.failure(
+            Status.UNREACHABLE,
+            found.reason,
+            "subgoal",
+            time.perf_counter() - t0,
+            stats=PlanStats(world.checks, found.expansions),
+        )
+    raw = found.path
+    path = _shorten(world, raw, list(found.keys), margin_for(scene)) if smooth else raw
+    return _finish(scene, world, path, "subgoal", t0, found.expansions, subgoals=raw[1:-1])
+
+
+def _shorten(world: CollisionWorld, raw: np.ndarray, keys: list, margin: float) -> np.ndarray:
+    """Shortcut, then (3D) pull taut along the sub-goals' features, or tighten by checked slides when that fails."""
+    kept = shortcut_indices(world, raw, keys=keys if world.dim == 3 else None)
+    path = raw[kept]
+    if world.dim != 3:
+        return path
+    taut = pull_taut(world, path, [keys[i] for i in kept], margin)
+    return taut if taut is not None else tighten_path(world, path, margin)
+
+
+def plan_paper(scene: Scene, max_steps: int = 2000) -> PlanResult:
+    """The paper's greedy walk: nearest blocking obstacle, its rule's sub-goal, repeat (Sec. 2.1)."""
+    t0 = time.perf_counter()
+    world = CollisionWorld.from_scene(scene)
+    failed = _start_goal_failure(scene, world, "paper", t0)
+    if failed:
+        return failed
+    margin = margin_for(scene)
+    path = [scene.start_point]
+    visited: set[tuple] = {tuple(np.round(scene.start_point, 7))}
+    steps = 0
+
+    def fail(reason: str) -> PlanResult:
+        return PlanResult.failure(
+            Status.UNREACHABLE,
+            reason,
+            "paper",
+            time.perf_counter() - t0,
+            stats=PlanStats(world.checks, steps),
+            subgoals=tuple(tuple(map(float, p)) for p in path[1:]),
+        )
+
+    def walk(target: np.ndarray, depth: int) -> str | None:
+        """Walk greedily from path[-1] to target; a reason string on failure."""
+        nonlocal steps
+        while True:
+            steps += 1
+            if steps > max_steps:
+                return f"no path after {max_steps} greedy steps"
+            cur = path[-1]
+            hit = world.first_hit(cur, target)
+            if hit is None:
+                if not world.in_bounds(target):
+                    return "a sub-goal lies outside the bounds"
+                path.append(target)
+                return None
+            obstacle = world.obstacles[hit.index]
+            sub = subgoal_rules.paper_subgoal(
+                obstacle, cur, target, hit.point, margin, in_bounds=world.in_bounds
+            )
+            if sub is None:
+                return f"no paper sub-goal for obstacle {hit.index} ({type(obstacle).__name__})"
+            for q in np.atleast_2d(sub):
+                key = tuple(np.round(q, 7))
+                if key in visited:
+                    return f"the greedy walk returns to a sub-goal at obstacle {hit.index}: it loops"
+                visited.add(key)
+                if depth > 20:
+                    return "sub-goals nest too deep"
+                reason = walk(np.asarray(q, float), depth + 1)
+                if reason:
+                    return reason
+
+    reason = walk(scene.goal_point, 0)
+    if reason:
+        return fail(reason)
+    arr = np.array(path)
+    return _finish(scene, world, arr, "paper", t0, steps, subgoals=arr[1:-1])

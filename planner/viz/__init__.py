@@ -1,0 +1,1 @@
+"""Plots of scenes and paths: `plot` (2D, dispatching 3D scenes to `plot3d`)."""
