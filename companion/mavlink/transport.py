@@ -1,4 +1,4 @@
-"""Byte transports read by the asyncio event loop: UDP in/out, TCP client/server, serial.
+"""Byte transports read by the asyncio event loop: UDP in/out, TCP client/server, serial (pyserial).
 
 Connection strings are pymavlink's: `udpin:HOST:PORT` (listen, answer whoever
 sends), `udpout:HOST:PORT` (send to a fixed peer), `tcp:HOST:PORT` (connect),
@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import asyncio
 import os
-import termios
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol, cast
+
+import serial
 
 from companion.mavlink.errors import ConnectError, ConnectResult
 
@@ -95,10 +97,11 @@ class UdpTransport(_Base, asyncio.DatagramProtocol):
         self._peers: dict[tuple[str, int], None] = {}
         self._transport: asyncio.DatagramTransport | None = None
 
-    def connection_made(self, transport) -> None:  # type: ignore[override]
-        self._transport = transport
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        # the selector loop's datagram transport is not a DatagramTransport subclass, only its duck
+        self._transport = cast(asyncio.DatagramTransport, transport)
 
-    def datagram_received(self, data: bytes, addr) -> None:  # type: ignore[override]
+    def datagram_received(self, data: bytes, addr: tuple[str | Any, int]) -> None:
         if self._remote is None:
             self._peers[(addr[0], addr[1])] = None
         self._deliver(data)
@@ -130,14 +133,14 @@ class _TcpConnection(asyncio.Protocol):
         self.owner = owner
         self.transport: asyncio.Transport | None = None
 
-    def connection_made(self, transport) -> None:  # type: ignore[override]
-        self.transport = transport
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self.transport = cast(asyncio.Transport, transport)  # a stream protocol is given a stream transport
         self.owner._connections.append(self)
 
     def data_received(self, data: bytes) -> None:
         self.owner._deliver(data)
 
-    def connection_lost(self, exc) -> None:
+    def connection_lost(self, exc: Exception | None) -> None:
         if self in self.owner._connections:
             self.owner._connections.remove(self)
 
@@ -170,51 +173,119 @@ class TcpTransport(_Base):
         return None
 
 
-_BAUDS = {
-    b: getattr(termios, f"B{b}")
-    for b in (9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600, 1500000)
-    if hasattr(termios, f"B{b}")
-}
-
-
 class SerialTransport(_Base):
-    """A serial port in raw mode, its fd watched by the event loop (no reader thread)."""
+    """A serial port opened by pyserial in raw 8N1 mode, non-blocking.
+
+    On POSIX the port's file descriptor is watched by the event loop (no
+    thread): readable bytes are delivered as they arrive, and a write the
+    UART buffer cannot take at once is finished when the port is writable
+    again. Where the port has no file descriptor (Windows), one reader thread
+    blocks in pyserial's `read` and hands each chunk to the loop.
+    """
 
     def __init__(self, device: str, baud: int, loop: asyncio.AbstractEventLoop) -> None:
         super().__init__()
-        if baud not in _BAUDS:
-            raise ConnectError(ConnectResult.BAD_URL, f"unsupported baud rate {baud}")
-        try:
-            self._fd = os.open(device, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
-        except OSError as exc:
-            raise ConnectError(ConnectResult.OPEN_FAILED, f"{device}: {exc.strerror}") from exc
-        attrs = termios.tcgetattr(self._fd)
-        attrs[0] = 0  # iflag
-        attrs[1] = 0  # oflag
-        attrs[2] = termios.CS8 | termios.CREAD | termios.CLOCAL
-        attrs[3] = 0  # lflag: raw
-        attrs[4] = attrs[5] = _BAUDS[baud]
-        termios.tcsetattr(self._fd, termios.TCSANOW, attrs)
         self._loop = loop
-        loop.add_reader(self._fd, self._readable)
+        self._pending = bytearray()  # bytes accepted by `send` the port has not taken yet
+        self._closed = False
+        self._thread: threading.Thread | None = None
+        try:
+            self._serial = serial.Serial(
+                device,
+                baudrate=baud,
+                bytesize=serial.EIGHTBITS,
+                parity=serial.PARITY_NONE,
+                stopbits=serial.STOPBITS_ONE,
+                timeout=0,  # read returns what is there
+                write_timeout=0,  # write returns how much the port took
+                exclusive=True if os.name == "posix" else None,
+            )
+        except ValueError as exc:  # pyserial refuses the baud rate or another setting
+            raise ConnectError(ConnectResult.BAD_URL, f"{device},{baud}: {exc}") from exc
+        except serial.SerialException as exc:
+            raise ConnectError(ConnectResult.OPEN_FAILED, f"{device}: {_reason(exc)}") from exc
+        self._fd: int | None
+        try:
+            self._fd = self._serial.fileno()
+        except (AttributeError, OSError):  # no descriptor: Windows
+            self._fd = None
+        if self._fd is not None:
+            loop.add_reader(self._fd, self._readable)
+        else:
+            self._serial.timeout = 0.1  # the thread wakes to notice close()
+            self._thread = threading.Thread(target=self._read_thread, name=f"serial {device}", daemon=True)
+            self._thread.start()
+
+    # ---- reading
 
     def _readable(self) -> None:
         try:
-            data = os.read(self._fd, 4096)
-        except BlockingIOError:
+            data = self._serial.read(self._serial.in_waiting or 1)
+        except (serial.SerialException, OSError):  # the device went away (USB unplugged, pty closed)
+            self._stop_reading()
             return
         if data:
             self._deliver(data)
 
+    def _read_thread(self) -> None:
+        while not self._closed:
+            try:
+                data = self._serial.read(max(1, self._serial.in_waiting))
+            except (serial.SerialException, OSError):
+                return
+            if data and not self._closed:
+                self._loop.call_soon_threadsafe(self._deliver, data)
+
+    def _stop_reading(self) -> None:
+        if self._fd is not None:
+            self._loop.remove_reader(self._fd)
+            self._loop.remove_writer(self._fd)
+
+    # ---- writing
+
     def send(self, data: bytes) -> None:
+        if self._closed:
+            return
+        if self._pending:  # keep the order: queue behind what is waiting
+            self._pending += data
+            return
+        self._write(data)
+
+    def _write(self, data: bytes) -> None:
         try:
-            os.write(self._fd, data)
-        except BlockingIOError:
-            pass  # the UART buffer is full: MAVLink tolerates a lost packet
+            written = self._serial.write(data) or 0
+        except serial.SerialTimeoutException:
+            written = 0
+        except (serial.SerialException, OSError):
+            return  # the device went away: the link notices the silence
+        if written < len(data):
+            if self._fd is None:
+                return  # no descriptor to wait on: MAVLink tolerates a lost packet
+            self._pending += data[written:]
+            self._loop.add_writer(self._fd, self._writable)
+
+    def _writable(self) -> None:
+        data = bytes(self._pending)
+        self._pending.clear()
+        assert self._fd is not None
+        self._loop.remove_writer(self._fd)
+        self._write(data)
 
     def close(self) -> None:
-        self._loop.remove_reader(self._fd)
-        os.close(self._fd)
+        if self._closed:
+            return
+        self._closed = True
+        self._stop_reading()
+        self._pending.clear()
+        self._serial.close()
+
+
+def _reason(exc: serial.SerialException) -> str:
+    """The operating system's words when pyserial wraps an OSError (`No such file or directory`)."""
+    cause = exc.__context__
+    if isinstance(cause, OSError) and cause.strerror:
+        return cause.strerror
+    return str(exc)
 
 
 async def open_transport(endpoint: Endpoint) -> Transport:
