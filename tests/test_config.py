@@ -6,7 +6,9 @@ import argparse
 
 import pytest
 
+from companion.cli.options import add_vehicle_options
 from companion.service.config import (
+    DEFAULT_URL,
     ConfigError,
     ServiceConfig,
     add_config_arguments,
@@ -80,6 +82,7 @@ def test_flags_override_the_file(tmp_path):
     f = tmp_path / "geoplan.toml"
     f.write_text('[connection]\nurl = "udpin:0.0.0.0:14550"\n[planning]\nmargin_m = 8\n')
     parser = argparse.ArgumentParser()
+    add_vehicle_options(parser, default_connect=DEFAULT_URL)
     add_config_arguments(parser)
     args = parser.parse_args(
         ["--config", str(f), "--connect", "tcp:127.0.0.1:5760", "--r2", "40", "--backup-dir", "b"]

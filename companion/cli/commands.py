@@ -9,22 +9,35 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import json
 import signal
 import sys
 from collections.abc import Awaitable, Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from companion.cli.options import (
+    EXIT_CODES,
+    HelpFormatter,
+    add_json,
+    add_signing_key_file,
+    add_vehicle_options,
+    connect_config,
+    connect_url,
+    signing_config,
+)
 from companion.errors import CompanionError
 from companion.geo.fence_world import validate_fence
-from companion.mavlink.connection import ConnectConfig, Connection, connect
+from companion.mavlink.connection import Connection, connect
 from companion.mavlink.items import MissionItem
-from companion.mavlink.link import MAV_COMP_ID_ONBOARD_COMPUTER
-from companion.mavlink.mission import MissionType, TransferConfig
-from companion.mavlink.signing import SigningConfig, key_from_text
+from companion.mavlink.mission import MissionType
+from companion.mavlink.params import Param
 from companion.transfer.validate import validate_items
 from companion.transfer.verified import upload_verified
 
-DEFAULT_CONNECT = "udpout:127.0.0.1:14550"
+if TYPE_CHECKING:
+    from companion.files import plans
+
 DEFAULT_LISTEN = "udpin:127.0.0.1:14550"
 
 Handler = Callable[[argparse.Namespace], Awaitable[int]]
@@ -34,60 +47,12 @@ class CliError(CompanionError):
     """A user-facing failure: printed as one line."""
 
 
-# ---------------------------------------------------------------- shared options
-
-
-def add_connection_args(parser: argparse.ArgumentParser) -> None:
-    g = parser.add_argument_group("connection")
-    g.add_argument(
-        "--connect",
-        "-c",
-        metavar="URL",
-        default=DEFAULT_CONNECT,
-        help=f"autopilot link: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyX,BAUD "
-        f"(default {DEFAULT_CONNECT})",
-    )
-    g.add_argument(
-        "--signing-key",
-        metavar="KEY",
-        help="MAVLink 2 signing key: 64 hex digits or a passphrase (hashed with SHA-256)",
-    )
-    g.add_argument("--system-id", type=int, default=1, help="our MAVLink system id (default 1)")
-    g.add_argument(
-        "--component-id",
-        type=int,
-        default=MAV_COMP_ID_ONBOARD_COMPUTER,
-        help="our MAVLink component id (default 191, onboard computer; 195 is the path planner)",
-    )
-    g.add_argument(
-        "--timeout",
-        type=float,
-        default=1.5,
-        metavar="S",
-        help="mission protocol timeout per step in seconds (default 1.5)",
-    )
-    g.add_argument(
-        "--wait",
-        type=float,
-        default=10.0,
-        metavar="S",
-        help="how long to wait for the autopilot's heartbeat (default 10)",
-    )
-
-
-def connect_config(args: argparse.Namespace) -> ConnectConfig:
-    signing = SigningConfig(key_from_text(args.signing_key)) if args.signing_key else None
-    return ConnectConfig(
-        system_id=args.system_id,
-        component_id=args.component_id,
-        signing=signing,
-        heartbeat_timeout_s=args.wait,
-        transfer=TransferConfig(timeout_s=args.timeout),
-    )
-
-
 async def open_connection(args: argparse.Namespace) -> Connection:
-    return await connect(args.connect, connect_config(args))
+    return await connect(connect_url(args), connect_config(args))
+
+
+def _print_json(doc: object) -> None:
+    print(json.dumps(doc, indent=None, separators=(",", ": ")))
 
 
 # ---------------------------------------------------------------- params
@@ -97,16 +62,38 @@ def register_params(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "params",
         help="read (or set) autopilot parameters",
-        description="Print NAME VALUE lines for the named parameters, or all of them.",
+        description="Print NAME VALUE lines for the named parameters, or all of them. With --set, "
+        "write each NAME=VALUE first and print the value the autopilot echoes back.",
+        epilog=EXIT_CODES,
+        formatter_class=HelpFormatter,
     )
-    p.add_argument("names", nargs="*", metavar="NAME", help="parameters to read (default: all)")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="write a parameter first")
-    add_connection_args(p)
+    p.add_argument(
+        "names",
+        nargs="*",
+        metavar="NAME",
+        help="parameters to read, e.g. FENCE_MARGIN ROLL_LIMIT_DEG (default: all; none with --set)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="write a parameter first (repeatable); the echoed value is printed",
+    )
+    add_json(
+        p,
+        'the parameters (an object: name -> {value, type, index}; --set echoes under "set")',
+    )
+    add_vehicle_options(p)
     p.set_defaults(handler=run_params)
 
 
 def _fmt_value(value: int | float) -> str:
     return str(value) if isinstance(value, int) else f"{value:.7g}"
+
+
+def _param_json(params: list[Param]) -> dict[str, dict[str, int | float]]:
+    return {p.name: {"value": p.value, "type": p.param_type, "index": p.index} for p in params}
 
 
 async def run_params(args: argparse.Namespace) -> int:
@@ -120,17 +107,20 @@ async def run_params(args: argparse.Namespace) -> int:
         except ValueError:
             raise CliError(f"--set {text!r}: {value!r} is not a number") from None
     async with await open_connection(args) as vehicle:
-        for name, value in sets:
-            echo = await vehicle.params.set(name, value)
-            print(f"{echo.name} {_fmt_value(echo.value)}")
-        if sets and not args.names:
-            return 0
+        echoes = [await vehicle.params.set(name, value) for name, value in sets]
+        params: list[Param] = []
         if args.names:
             params = [await vehicle.params.get(n) for n in args.names]
-        else:
+        elif not sets:
             params = list((await vehicle.params.get_all()).values())
-        for param in params:
-            print(f"{param.name} {_fmt_value(param.value)}")
+    if args.json:
+        doc: dict[str, object] = {"set": _param_json(echoes)} if sets else {}
+        if params or not sets:
+            doc["params"] = _param_json(params)
+        _print_json(doc)
+        return 0
+    for param in [*echoes, *params]:
+        print(f"{param.name} {_fmt_value(param.value)}")
     return 0
 
 
@@ -140,34 +130,54 @@ _KINDS = {"mission": MissionType.MISSION, "fence": MissionType.FENCE, "rally": M
 
 
 def register_plan_commands(sub: argparse._SubParsersAction) -> None:
-    for kind, actions in (
-        ("mission", ("download", "upload", "clear")),
-        ("fence", ("download", "upload", "clear")),
-        ("rally", ("download", "upload", "clear")),
-    ):
+    for kind in _KINDS:
+        files = ".plan or .waypoints" if kind == "mission" else ".plan"
         p = sub.add_parser(
             kind,
             help=f"download, upload or clear the vehicle's {kind}",
             description=f"Move the vehicle's {kind} to or from a QGroundControl .plan file"
             + (" or a Mission Planner .waypoints file" if kind == "mission" else "")
-            + ". Uploads are read back and compared; on failure the previous "
-            f"{kind} is restored.",
+            + ". Every item is checked before the first byte is sent"
+            + (" (a fence with the service's rules too)" if kind == "fence" else "")
+            + f"; the vehicle's {kind} is backed up to geoplan-backups/, the upload is read back "
+            f"and compared, and on failure the previous {kind} is restored.",
+            epilog=EXIT_CODES,
+            formatter_class=HelpFormatter,
         )
-        p.add_argument("action", choices=actions)
+        p.add_argument(
+            "action",
+            choices=("download", "upload", "clear"),
+            help=f"download: the vehicle's {kind} into FILE (or printed); upload: FILE onto the "
+            f"vehicle, verified; clear: remove the vehicle's {kind}",
+        )
         p.add_argument(
             "file",
             nargs="?",
             type=Path,
-            help="plan file (.plan"
-            + (" or .waypoints" if kind == "mission" else "")
-            + "); download without FILE prints the items",
+            metavar="FILE",
+            help=f"plan file ({files}); upload needs it, download without it prints the items",
         )
-        add_connection_args(p)
+        add_json(p, "the items downloaded (or what was saved, uploaded or cleared)")
+        add_vehicle_options(p)
         p.set_defaults(handler=run_plan_command, kind=kind)
 
 
-def _items_of(plan, kind: str) -> list[MissionItem]:
+def _items_of(plan: plans.Plan, kind: str) -> list[MissionItem]:
     return {"mission": plan.mission, "fence": plan.fence, "rally": plan.rally}[kind]
+
+
+def _item_json(it: MissionItem) -> dict[str, object]:
+    return {
+        "seq": it.seq,
+        "command": it.command,
+        "frame": it.frame,
+        "params": list(it.params),
+        "lat_deg": it.lat_deg,
+        "lon_deg": it.lon_deg,
+        "alt_m": it.alt_m,
+        "current": it.current,
+        "autocontinue": it.autocontinue,
+    }
 
 
 def _print_items(items: list[MissionItem]) -> None:
@@ -196,7 +206,10 @@ async def run_plan_command(args: argparse.Namespace) -> int:
         if args.action == "download":
             items = await vehicle.mission.download(mission_type)
             if args.file is None:
-                _print_items(items)
+                if args.json:
+                    _print_json({"kind": kind, "items": [_item_json(it) for it in items]})
+                else:
+                    _print_items(items)
             else:
                 plan = plans.Plan(
                     **{kind: items},
@@ -205,6 +218,8 @@ async def run_plan_command(args: argparse.Namespace) -> int:
                 )
                 plans.save_plan(plan, args.file)
                 print(f"{kind}: {len(items)} items saved to {args.file}", file=sys.stderr)
+                if args.json:
+                    _print_json({"kind": kind, "count": len(items), "file": str(args.file)})
         elif args.action == "upload":  # in-place writes: validate, back up, verify, restore
             result = await upload_verified(
                 vehicle.mission,
@@ -222,9 +237,14 @@ async def run_plan_command(args: argparse.Namespace) -> int:
                 f"{result.backup_path})",
                 file=sys.stderr,
             )
+            if args.json:
+                backup = str(result.backup_path) if result.backup_path is not None else None
+                _print_json({"kind": kind, "count": len(result.stored), "backup": backup})
         else:
             await vehicle.mission.clear(mission_type)
             print(f"{kind}: cleared", file=sys.stderr)
+            if args.json:
+                _print_json({"kind": kind, "cleared": True})
     return 0
 
 
@@ -236,9 +256,16 @@ def register_sim(sub: argparse._SubParsersAction) -> None:
         "sim",
         help="run the simulated ArduPilot vehicle",
         description="A MAVLink endpoint with ArduPilot's identity: parameters, mission, fence and "
-        "rally storage, telemetry. Runs until interrupted.",
+        "rally storage, telemetry. Runs until interrupted (SIGINT or SIGTERM: exit 0).",
+        epilog=EXIT_CODES,
+        formatter_class=HelpFormatter,
     )
-    p.add_argument("--profile", choices=("plane", "plane-legacy", "copter"), default="plane")
+    p.add_argument(
+        "--profile",
+        choices=("plane", "plane-legacy", "copter"),
+        default="plane",
+        help="airframe: its parameter names, defaults and flight limits (default plane)",
+    )
     p.add_argument(
         "--identity",
         choices=("ardupilot", "px4"),
@@ -255,7 +282,9 @@ def register_sim(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fence", type=Path, metavar="FILE", help="preload fence (and rally) from a .plan")
     p.add_argument("--home", metavar="LAT,LON,ALT", help="home position (default ArduPilot SITL's CMAC)")
     p.add_argument("--loss", type=float, default=0.0, metavar="P", help="packet loss each way, 0..1")
-    p.add_argument("--signing-key", metavar="KEY", help="require MAVLink 2 signing with this key")
+    add_signing_key_file(
+        p, help="require MAVLink 2 signing with the key in FILE (64 hex digits or a passphrase)"
+    )
     p.add_argument("--fly", action="store_true", help="fly the stored mission in AUTO once it is uploaded")
     p.set_defaults(handler=run_sim)
 
@@ -268,7 +297,7 @@ async def run_sim(args: argparse.Namespace) -> int:
     config = SimConfig(
         profile=args.profile,
         identity=args.identity,
-        signing_key=key_from_text(args.signing_key) if args.signing_key else None,
+        signing_key=signing.key if (signing := signing_config(args)) is not None else None,
     )
     if args.home:
         try:

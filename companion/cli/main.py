@@ -5,7 +5,8 @@ the integrator commands, `companion.cli.service_commands` for the service's)
 that adds its parser and sets `handler`, an async function taking the parsed
 args and returning the exit status. Add a subcommand by writing one such
 function and listing it in `REGISTRARS`. Failures are one line on stderr and
-exit 1.
+exit 1; a usage error exits 2 (argparse); each command's --help lists its exit
+status.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from companion.cli.commands import CliError, Handler, register_params, register_plan_commands, register_sim
+from companion.cli.options import EXIT_CODES, HelpFormatter, package_version
 from companion.cli.service_commands import register_service_commands
 from companion.errors import CompanionError
 from companion.mavlink.errors import LinkError
@@ -32,9 +34,16 @@ REGISTRARS: list[Callable[[argparse._SubParsersAction], None]] = [
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="companion",
-        description="geoplan companion: talk to an autopilot over MAVLink, move plans, run the simulated vehicle.",
+        description="geoplan companion: the onboard service that plans the mission around the "
+        "geofence (run, plan-once), the integrator's MAVLink tools (params, mission, fence, rally) "
+        "and the simulated vehicle (sim, demo). `companion COMMAND --help` for each.",
+        epilog=EXIT_CODES + "\n  (plan-once has its own: companion plan-once --help)",
+        formatter_class=HelpFormatter,
     )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    parser.add_argument("--version", action="version", version=f"%(prog)s (geoplan) {package_version()}")
+    sub = parser.add_subparsers(
+        dest="command", metavar="COMMAND", required=True, help="what to do (each has its own --help)"
+    )
     for register in REGISTRARS:
         register(sub)
     return parser

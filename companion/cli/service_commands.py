@@ -7,18 +7,35 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import json
 import logging
 import signal
 import sys
 from pathlib import Path
 
-from companion.service.config import add_config_arguments, config_from_args
+from companion.cli.options import EXIT_CODES, HelpFormatter, add_json, add_vehicle_options
+from companion.service.config import DEFAULT_URL, add_config_arguments, config_from_args
 
 LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
 
 
 def _logging(level: str) -> None:
     logging.basicConfig(level=getattr(logging, level), format=LOG_FORMAT, stream=sys.stderr, force=True)
+
+
+PLAN_ONCE_EXIT_CODES = """exit status:
+  0    uploaded and verified, or nothing to change, or --dry-run
+  1    link error: the vehicle could not be read (nothing uploaded)
+  2    refused: a bad fence, mission or limits, or an unreachable leg (nothing uploaded);
+       also a usage error (unknown option, missing argument)
+  3    the upload failed and the original mission was restored and verified
+  4    the upload failed and the vehicle's mission is unknown
+  130  interrupted (Ctrl-C)"""
+
+RUN_EXIT_CODES = """exit status:
+  0    stopped by SIGINT or SIGTERM
+  1    the configuration or a flag breaks a rule (one line on stderr names the key)
+  2    usage error (unknown option, missing argument)"""
 
 
 def register_service_commands(sub: argparse._SubParsersAction) -> None:
@@ -28,18 +45,22 @@ def register_service_commands(sub: argparse._SubParsersAction) -> None:
         description="Connect to the autopilot, plan its mission around its fence, upload it "
         "verified (backing up the original), report by STATUSTEXT, then watch for a new "
         "mission or fence and replan. Reconnects on a lost link; stops on SIGINT/SIGTERM.",
+        epilog=RUN_EXIT_CODES,
+        formatter_class=HelpFormatter,
     )
+    add_vehicle_options(p, default_connect=DEFAULT_URL)
     add_config_arguments(p)
     p.set_defaults(handler=run_service)
 
     p = sub.add_parser(
         "plan-once",
         help="one pass of the service, then exit (0 uploaded, else the reason)",
-        description="Read the vehicle, plan, upload verified and exit. Exit status: 0 uploaded "
-        "(or nothing to change, or --dry-run), 1 link error, 2 refused (bad fence, "
-        "mission or limits, unreachable leg), 3 upload failed and original restored, "
-        "4 upload failed and the mission is unknown.",
+        description="Read the vehicle, plan its mission around its fence, upload it verified and "
+        "exit; the exit status says what happened.",
+        epilog=PLAN_ONCE_EXIT_CODES,
+        formatter_class=HelpFormatter,
     )
+    add_vehicle_options(p, default_connect=DEFAULT_URL)
     add_config_arguments(p)
     p.add_argument("--dry-run", action="store_true", help="plan and write the .plan, upload nothing")
     p.add_argument(
@@ -49,6 +70,7 @@ def register_service_commands(sub: argparse._SubParsersAction) -> None:
         help="write the planned mission (with the fence) to this .plan "
         "(default with --dry-run: ./geoplan-planned.plan)",
     )
+    add_json(p, "the outcome (status, exit code, report, the .plan written, timings)")
     p.set_defaults(handler=run_plan_once)
 
     p = sub.add_parser(
@@ -57,15 +79,9 @@ def register_service_commands(sub: argparse._SubParsersAction) -> None:
         description="Start the simulated vehicle with the bundled fence and survey mission, run "
         "one pass of the service against it over loopback, fly the result in simulated "
         "time and write geoplan-demo.png and planned.plan into DIR.",
+        epilog=EXIT_CODES,
+        formatter_class=HelpFormatter,
     )
-    p.add_argument("--out", type=Path, default=Path("."), metavar="DIR", help="output folder (default: .)")
-    p.add_argument(
-        "--profile",
-        choices=("copter", "plane", "plane-legacy"),
-        default="copter",
-        help="simulated airframe (default copter)",
-    )
-    p.set_defaults(handler=run_demo_command)
 
 
 async def run_service(args: argparse.Namespace) -> int:
@@ -89,7 +105,17 @@ async def run_plan_once(args: argparse.Namespace) -> int:
     _logging(config.log_level)
     out = args.out or (Path("geoplan-planned.plan") if args.dry_run else None)
     result = await plan_once(config, dry_run=args.dry_run, out_plan=out)
-    print(result.report.text, flush=True)
+    if args.json:
+        doc = {
+            "status": result.status.value,
+            "exit_code": result.status.exit_code,
+            "report": result.report.text,
+            "plan": str(result.plan_path) if result.plan_path is not None else None,
+            "timings_s": result.timings_s,
+        }
+        print(json.dumps(doc), flush=True)
+    else:
+        print(result.report.text, flush=True)
     return result.status.exit_code
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -27,6 +28,27 @@ def key_from_text(text: str) -> bytes:
         except ValueError:
             pass
     return hashlib.sha256(text.encode()).digest()
+
+
+def read_key_file(path: str | Path) -> bytes:
+    """The key in a file (64 hex digits or a passphrase, surrounding whitespace ignored).
+
+    A key in a file stays out of the process list and the shell history, where
+    a key given as a command-line argument would show. Raises InputError naming
+    the file when it cannot be read or is empty.
+    """
+    p = Path(path).expanduser()
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the signing key: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise InputError(
+            f"{path}: the signing key file is not text (64 hex digits or a passphrase)"
+        ) from None
+    if not text.strip():
+        raise InputError(f"{path}: the signing key file is empty")
+    return key_from_text(text)
 
 
 @dataclass(frozen=True)

@@ -97,15 +97,12 @@ class ServiceConfig:
         path = self.connection.signing_key_file
         if not path:
             return None
-        from companion.mavlink.signing import key_from_text
+        from companion.mavlink.signing import read_key_file
 
         try:
-            text = Path(path).expanduser().read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ConfigError(f"connection.signing_key_file: cannot read {path}: {exc.strerror}") from None
-        if not text.strip():
-            raise ConfigError(f"connection.signing_key_file: {path} is empty")
-        return key_from_text(text)
+            return read_key_file(path)
+        except InputError as exc:
+            raise ConfigError(f"connection.signing_key_file: {exc}") from None
 
 
 _SECTIONS: dict[str, type] = {
@@ -225,22 +222,40 @@ def validate(cfg: ServiceConfig) -> None:
 
 
 def add_config_arguments(parser: argparse.ArgumentParser) -> None:
-    """The flags shared by `companion run` and `companion plan-once`; each overrides the file."""
-    parser.add_argument("--config", metavar="FILE", help="TOML configuration file (docs/deploy.md)")
-    parser.add_argument(
-        "--connect",
-        metavar="URL",
-        help=f"autopilot connection, e.g. udpin:0.0.0.0:14550, /dev/ttyAMA0,921600 (default {DEFAULT_URL})",
+    """The flags of `companion run` and `companion plan-once` beside the vehicle connection
+    (`companion.cli.options.add_vehicle_options`); each overrides the file."""
+    g = parser.add_argument_group("service")
+    g.add_argument(
+        "--config", metavar="FILE", help="TOML configuration file (docs/deploy.md); flags override it"
     )
-    parser.add_argument(
-        "--component-id", type=int, metavar="N", help="our MAVLink component id (default 191)"
+    g.add_argument(
+        "--margin",
+        type=float,
+        metavar="M",
+        help="least clearance from every zone, metres (default 5; FENCE_MARGIN wins when larger)",
     )
-    parser.add_argument("--margin", type=float, metavar="M", help="least clearance from every zone, metres")
-    parser.add_argument("--r1", type=float, metavar="M", help="fix the horizontal turning radius, metres")
-    parser.add_argument("--r2", type=float, metavar="M", help="fix the vertical turning radius, metres")
-    parser.add_argument("--backup-dir", metavar="DIR", help="where the vehicle's missions are backed up")
-    parser.add_argument("--signing-key-file", metavar="FILE", help="MAVLink 2 signing key or passphrase file")
-    parser.add_argument("--log-level", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
+    g.add_argument(
+        "--r1",
+        type=float,
+        metavar="M",
+        help="fix the horizontal turning radius, metres (default: from parameters)",
+    )
+    g.add_argument(
+        "--r2",
+        type=float,
+        metavar="M",
+        help="fix the vertical turning radius, metres (default: from parameters)",
+    )
+    g.add_argument(
+        "--backup-dir",
+        metavar="DIR",
+        help="where the vehicle's missions are backed up before each upload (default ./geoplan-backups)",
+    )
+    g.add_argument(
+        "--log-level",
+        choices=("DEBUG", "INFO", "WARNING", "ERROR"),
+        help="log on stderr from this level (default INFO)",
+    )
 
 
 def config_from_args(args: argparse.Namespace) -> ServiceConfig:
@@ -249,8 +264,14 @@ def config_from_args(args: argparse.Namespace) -> ServiceConfig:
     conn, plan, lim, backup = cfg.connection, cfg.planning, cfg.limits, cfg.backup
     if getattr(args, "connect", None):
         conn = replace(conn, url=args.connect)
+    if getattr(args, "system_id", None) is not None:
+        conn = replace(conn, system_id=args.system_id)
     if getattr(args, "component_id", None) is not None:
         conn = replace(conn, component_id=args.component_id)
+    if getattr(args, "wait", None) is not None:
+        conn = replace(conn, heartbeat_timeout_s=args.wait)
+    if getattr(args, "timeout", None) is not None:
+        conn = replace(conn, transfer_timeout_s=args.timeout)
     if getattr(args, "signing_key_file", None):
         conn = replace(conn, signing_key_file=args.signing_key_file)
     if getattr(args, "margin", None) is not None:
