@@ -1,7 +1,8 @@
 """`planner plan|plot|check|bench|demo`: the command line.
 
-Exit codes: 0 ok (or a valid scene), 1 a plan that is not ok (unreachable,
-invalid, ...), 2 an invalid scene (message on stderr).
+Exit codes (`EXIT_CODES`, in every command's --help): 0 ok (or a valid
+scene), 1 a plan that is not ok (unreachable, invalid, ...), 2 a usage error,
+an unknown method or an invalid scene (message on stderr).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from planner.cli_help import HelpFormatter, package_version
 from planner.planning import methods, plan
 from planner.result import PlanResult
 from planner.scene import Scene, SceneError
@@ -75,29 +77,62 @@ def _cmd_demo(args) -> int:
     return code
 
 
-def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="planner", description="Geometric sub-goal path planner.")
-    sub = ap.add_subparsers(dest="command", required=True)
-    method_help = "planning method (default subgoal)"
+EXIT_CODES = """exit status:
+  0    ok: a path was found (check: the scene is valid)
+  1    no path: the plan is unreachable, invalid or failed (the status says which)
+  2    usage error, an unknown method, or an invalid scene (stderr names the field)"""
 
-    p = sub.add_parser("plan", help="plan a path and print it")
-    p.add_argument("scene")
+SCENE_HELP = "scene file (JSON, format 1: bounds, start, goal, obstacles; see docs/scene-format.md)"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="planner",
+        description="Geometric sub-goal path planner: plans a collision-free path a vehicle with "
+        "turning limits can fly, around convex obstacles in 2D and 3D. "
+        "`planner COMMAND --help` for each command.",
+        epilog=EXIT_CODES,
+        formatter_class=HelpFormatter,
+    )
+    ap.add_argument("--version", action="version", version=f"%(prog)s (geoplan) {package_version()}")
+    sub = ap.add_subparsers(
+        dest="command", metavar="COMMAND", required=True, help="what to do (each has its own --help)"
+    )
+    method_help = f"planning method: {', '.join(sorted(methods()))} (default subgoal)"
+
+    def command(name: str, help: str, description: str) -> argparse.ArgumentParser:
+        return sub.add_parser(
+            name, help=help, description=description, epilog=EXIT_CODES, formatter_class=HelpFormatter
+        )
+
+    p = command(
+        "plan",
+        "plan a path and print it",
+        "Plan a path through the scene and print a summary and its waypoints (or, with --json, "
+        "the whole result: status, path, length, time, statistics).",
+    )
+    p.add_argument("scene", metavar="SCENE", help=SCENE_HELP)
     p.add_argument("--method", default="subgoal", help=method_help)
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_cmd_plan)
 
-    p = sub.add_parser("plot", help="plan and write a PNG")
-    p.add_argument("scene")
-    p.add_argument("-o", "--out", required=True)
+    p = command("plot", "plan and write a PNG", "Plan a path through the scene and draw both into a PNG.")
+    p.add_argument("scene", metavar="SCENE", help=SCENE_HELP)
+    p.add_argument("-o", "--out", required=True, metavar="PNG", help="the picture to write")
     p.add_argument("--method", default="subgoal", help=method_help)
     p.set_defaults(func=_cmd_plot)
 
-    p = sub.add_parser("check", help="validate a scene file")
-    p.add_argument("scene")
+    p = command("check", "validate a scene file", "Load the scene and apply every rule of the format.")
+    p.add_argument("scene", metavar="SCENE", help=SCENE_HELP)
     p.set_defaults(func=_cmd_check)
 
-    p = sub.add_parser("demo", help="plan the bundled fig9 and fig8 scenes and write PNGs")
-    p.add_argument("--out", default="demo-out")
+    p = command(
+        "demo",
+        "plan the bundled fig9 and fig8 scenes and write PNGs",
+        "Plan the paper's Fig. 9 (rectangles) and Fig. 8 (circles) scenes bundled with the "
+        "package and write a picture of each into DIR.",
+    )
+    p.add_argument("--out", default="demo-out", metavar="DIR", help="output folder (default demo-out)")
     p.add_argument("--method", default="subgoal", help=method_help)
     p.set_defaults(func=_cmd_demo)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import math
 from pathlib import Path
@@ -79,3 +80,53 @@ def test_bench_rows_and_table(tmp_path, capsys):
     out = tmp_path / "bench.md"
     assert main(["bench", str(FIG9), "--repeat", "1", "--out", str(out)]) == 0
     assert "subgoal" in out.read_text()
+
+
+def test_version_and_every_argument_has_help(capsys):
+    import importlib.metadata
+
+    import pytest
+
+    from planner.bench.command import build_parser as bench_parser
+    from planner.cli import build_parser
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0
+    assert importlib.metadata.version("geoplan") in capsys.readouterr().out
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    parsers = {name: p for name, p in sub.choices.items() if name != "bench"}
+    parsers["bench"] = bench_parser()
+    for name, p in parsers.items():
+        assert "exit status:" in (p.epilog or ""), name
+        for action in p._actions:
+            assert action.help, f"planner {name}: {action.dest} has no help"
+
+
+def test_bench_rejects_an_unknown_method(capsys):
+    assert main(["bench", str(FIG9), "--methods", "nosuch", "--repeat", "1"]) == 2
+    assert "nosuch" in capsys.readouterr().err
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_only_on_a_terminal(capsys):
+    from planner.bench.progress import Progress
+
+    assert main(["bench", str(FIG9), "--repeat", "1"]) == 0
+    assert capsys.readouterr().err == ""  # captured stderr is no terminal: nothing drawn
+    tty = _Terminal()
+    with Progress(title="planner bench", stream=tty) as progress:
+        rows = run([FIG9], methods=("paper", "subgoal"), repeat=2, progress=progress)
+        assert progress.done == progress.total == 4 and len(rows) == 2
+    text = tty.getvalue()
+    assert "planner bench: [4/4] fig9-rectangles subgoal" in text
+    assert text.endswith("\r")  # the line is blanked when the run ends
+    quiet = io.StringIO()
+    with Progress(stream=quiet) as progress:
+        run([FIG9], methods=("subgoal",), repeat=1, progress=progress)
+    assert quiet.getvalue() == ""

@@ -15,6 +15,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from planner.bench.progress import Progress
 from planner.bench.timing import DATA, cold_plan, shared_scenes
 from planner.collision import CollisionWorld
 from planner.scene import Scene
@@ -75,19 +76,22 @@ def run(
     methods: Sequence[str] = DEFAULT_METHODS,
     repeat: int = 3,
     dims: Sequence[int] | None = None,
+    progress: Progress | None = None,
 ) -> list[BenchRow]:
     """Plan every scene with every method `repeat` times; one row per (scene, method).
 
     The repeats go round the methods in turn (method A, B, C, then A, B, C
     again), so a slow spell of a shared machine falls on every method alike
-    and the time ratios between them stay fair.
+    and the time ratios between them stay fair. `progress` is advanced once
+    per timed plan.
     """
     rows: list[BenchRow] = []
     optima_cache: dict[Path, dict] = {}
-    for path in scene_paths:
-        scene = Scene.load(path)
-        if dims is not None and scene.dim not in dims:
-            continue
+    scenes = [(path, Scene.load(path)) for path in scene_paths]
+    scenes = [(path, scene) for path, scene in scenes if dims is None or scene.dim in dims]
+    if progress is not None:
+        progress.add(len(scenes) * max(1, repeat) * len(methods))
+    for path, scene in scenes:
         name = path.stem
         folder = path.parent
         optima = optima_cache.setdefault(folder, load_optimal_lengths(path))
@@ -99,6 +103,8 @@ def run(
             for method in methods:
                 results[method] = cold_plan(path, method)
                 times[method].append(results[method].time_s * 1e3)
+                if progress is not None:
+                    progress.advance(f"{name} {method}")
         for method in methods:
             result = results[method]
             ok = result.status.value == "ok"

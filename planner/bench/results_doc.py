@@ -20,6 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from planner.bench.bench import BenchRow, run
+from planner.bench.progress import Progress
+from planner.bench.scaling import DEFAULT_METHODS as SCALING_METHODS
 from planner.bench.scaling import ScalingFit, family_paths, format_scaling, measure
 from planner.bench.timing import DATA, REPO, shared_scenes
 from planner.planning import methods as registered_methods
@@ -207,33 +209,46 @@ def write_results(
     scaling_repeat: int = 3,
     scaling: bool = True,
     command: str = "planner bench --paper",
-    progress=print,
+    progress: Progress | None = None,
 ) -> Path:
-    """Run everything and write `out_dir`/results.md and `out_dir`/img/*.png; returns the Markdown path."""
+    """Run everything and write `out_dir`/results.md and `out_dir`/img/*.png; returns the Markdown path.
+
+    `progress` (default: one on stderr, drawn only when it is a terminal) is
+    advanced once per timed plan.
+    """
     t0 = time.perf_counter()
     out_dir = DOCS if out_dir is None else Path(out_dir)
     img = out_dir / "img"
     rows: list[BenchRow] = []
-    for case in PAPER_CASES:
-        path = scene_path(case.scene)
-        dim = Scene.load(path).dim
-        progress(f"{case.scene}: {', '.join(methods_for(dim))} x {repeat}")
-        rows.extend(run([path], methods_for(dim), repeat))
-    comparison, checks = comparison_table(rows)
-    figures = _figures(rows, img)
+    cases = [
+        (scene_path(case.scene), methods_for(Scene.load(scene_path(case.scene)).dim)) for case in PAPER_CASES
+    ]
+    families = family_paths(shared_scenes()) if scaling and shared_scenes().is_dir() else {}
+    with progress or Progress(title="planner bench --paper") as bar:
+        bar.expect(
+            sum(len(methods) for _, methods in cases) * max(1, repeat)
+            + sum(len(members) for members in families.values())
+            * len(SCALING_METHODS)
+            * max(1, scaling_repeat)
+        )
+        for path, methods in cases:
+            rows.extend(run([path], methods, repeat, progress=bar))
+        bar.note(f"paper scenes: {len(rows)} rows in {time.perf_counter() - t0:.0f} s")
+        comparison, checks = comparison_table(rows)
+        figures = _figures(rows, img)
 
-    fits: list[ScalingFit] = []
-    if scaling and shared_scenes().is_dir():
-        fits = measure(family_paths(shared_scenes()), repeat=scaling_repeat, progress=progress)
-        from planner.bench.results_figures import scaling_figure
+        fits: list[ScalingFit] = []
+        if families:
+            fits = measure(families, SCALING_METHODS, repeat=scaling_repeat, progress=bar)
+            from planner.bench.results_figures import scaling_figure
 
-        scaling_figure(fits, img / "scaling.png")
-    elapsed = time.perf_counter() - t0
-    text = _markdown(rows, comparison, checks, figures, fits, repeat, scaling_repeat, command, elapsed)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    md = out_dir / "results.md"
-    md.write_text(text)
-    progress(f"wrote {md} in {elapsed:.0f} s")
+            scaling_figure(fits, img / "scaling.png")
+        elapsed = time.perf_counter() - t0
+        text = _markdown(rows, comparison, checks, figures, fits, repeat, scaling_repeat, command, elapsed)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        md = out_dir / "results.md"
+        md.write_text(text)
+        bar.note(f"wrote {md} in {elapsed:.0f} s")
     return md
 
 

@@ -19,6 +19,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from planner.bench.progress import Progress
 from planner.bench.timing import cold_plan
 from planner.scene import Scene
 
@@ -73,11 +74,16 @@ def measure(
     families: dict[str, list[tuple[int, Path]]],
     methods: Iterable[str] = DEFAULT_METHODS,
     repeat: int = 3,
-    progress=None,
+    progress: Progress | None = None,
 ) -> list[ScalingFit]:
-    """Median time of each method on each scene of each family, and the fit per (family, method)."""
+    """Median time of each method on each scene of each family, and the fit per (family, method).
+
+    `progress` is advanced once per timed plan.
+    """
     fits: list[ScalingFit] = []
     methods = list(methods)
+    if progress is not None:
+        progress.add(sum(len(members) for members in families.values()) * len(methods) * max(1, repeat))
     for family, members in families.items():
         scenes = [(n, p, Scene.load(p)) for n, p in members]
         for method in methods:
@@ -87,6 +93,8 @@ def measure(
                 for _ in range(max(1, repeat)):
                     result = cold_plan(path, method)
                     times.append(result.time_s * 1e3)
+                    if progress is not None:
+                        progress.advance(f"{family}-{n} {method}")
                 points.append(
                     ScalingPoint(
                         family,
@@ -97,10 +105,6 @@ def measure(
                         result.length if result.ok else None,
                     )
                 )
-                if progress:
-                    progress(
-                        f"{family}-{n} {method}: {result.status.value} {statistics.median(times):.2f} ms"
-                    )
             ok = [p for p in points if p.status == "ok"]
             fit = fit_power_law([p.obstacles for p in ok], [p.time_ms for p in ok])
             fits.append(
