@@ -20,7 +20,7 @@ from planner.result import PlanResult, PlanStats, Status
 from planner.scene import Scene
 from planner.subgoal import rules as subgoal_rules
 from planner.subgoal.search import subgoal_search
-from planner.subgoal.walls import wall_bound
+from planner.subgoal.walls import WallBound, wall_bound
 
 
 def margin_for(scene: Scene) -> float:
@@ -106,7 +106,9 @@ class _LazyWallBound:
     """The search's distance-to-goal bound round the full-height walls (`planner.subgoal.walls`), built on first use."""
 
     def __init__(self, scene: Scene, clearance: float):
-        self.scene, self.clearance, self.bound, self.built = scene, clearance, None, False
+        self.scene, self.clearance = scene, clearance
+        self.bound: WallBound | None = None
+        self.built = False
 
     def __call__(self, p) -> float:
         if not self.built:

@@ -18,6 +18,7 @@ from pathlib import Path
 from planner.bench.progress import Progress
 from planner.bench.timing import DATA, cold_plan, shared_scenes
 from planner.collision import CollisionWorld
+from planner.result import PlanResult
 from planner.scene import Scene
 
 DEFAULT_METHODS = ("paper", "subgoal")
@@ -98,7 +99,7 @@ def run(
         optimum = optima.get(name, {}).get("length") if isinstance(optima.get(name), dict) else None
         world = CollisionWorld.from_scene(scene)
         times: dict[str, list[float]] = {m: [] for m in methods}
-        results: dict[str, object] = {}
+        results: dict[str, PlanResult] = {}
         for _ in range(max(1, repeat)):
             for method in methods:
                 results[method] = cold_plan(path, method)

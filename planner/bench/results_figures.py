@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -21,8 +22,8 @@ from planner.result import PlanResult  # noqa: E402
 from planner.scene import Scene  # noqa: E402
 from planner.viz.plot import plot_2d  # noqa: E402
 
-_OURS = dict(color="tab:red", lw=1.8, ls="-")
-_BASE = dict(color="k", lw=1.5, ls=":")
+_OURS: dict[str, Any] = dict(color="tab:red", lw=1.8, ls="-")
+_BASE: dict[str, Any] = dict(color="k", lw=1.5, ls=":")
 
 
 def _label(result: PlanResult) -> str:
@@ -95,7 +96,7 @@ def scaling_figure(fits: Sequence[ScalingFit], out: Path) -> Path:
             t = np.array([p.time_ms for p in ok])
             label = f"{f.family[8:]} {f.method}" + ("" if f.exponent is None else f" (k = {f.exponent:.2f})")
             line = ax.plot(n, t, marker=markers.get(f.method, "^"), ls="none", label=label)[0]
-            if f.exponent is not None:
+            if f.exponent is not None and f.coefficient_ms is not None:
                 grid = np.geomspace(n.min(), n.max(), 20)
                 ax.plot(grid, f.coefficient_ms * grid**f.exponent, color=line.get_color(), lw=0.9)
         ax.set_xscale("log")

@@ -21,6 +21,7 @@ from pathlib import Path
 
 from planner.bench.progress import Progress
 from planner.bench.timing import cold_plan
+from planner.result import PlanResult
 from planner.scene import Scene
 
 _FAMILY = re.compile(r"^(scale[23]d-[a-z]+)-(\d+)$")
@@ -89,12 +90,12 @@ def measure(
         for method in methods:
             points = []
             for n, path, scene in scenes:
-                times, result = [], None
+                results: list[PlanResult] = []
                 for _ in range(max(1, repeat)):
-                    result = cold_plan(path, method)
-                    times.append(result.time_s * 1e3)
+                    results.append(cold_plan(path, method))
                     if progress is not None:
                         progress.advance(f"{family}-{n} {method}")
+                result, times = results[-1], [r.time_s * 1e3 for r in results]
                 points.append(
                     ScalingPoint(
                         family,

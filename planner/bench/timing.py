@@ -14,6 +14,7 @@ from pathlib import Path
 
 from planner import memo
 from planner.planning import plan
+from planner.result import PlanResult
 from planner.scene import Scene
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -32,7 +33,7 @@ def shared_scenes() -> Path:
     return shared_dir() / "scenes"
 
 
-def cold_plan(path: Path, method: str):
+def cold_plan(path: Path, method: str) -> PlanResult:
     """One timed plan from cold: a fresh scene (no cached per-obstacle properties) and no memoised
     geometry (`planner.memo`), so every method pays for all its preparation, as a grid method does."""
     memo.clear()

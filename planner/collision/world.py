@@ -80,6 +80,8 @@ class CollisionWorld:
         # Every shape with an exact entry: first_hit needs no fcl query (see _first_hit_exact).
         self._all_exact = all(getattr(o, "segment_entry", None) is not None for o in self.obstacles)
         self._boxes: tuple[Array, Array] | None = None  # see _grown_boxes
+        self._grown: dict[float, tuple[Array, Array]] = {}  # clearance -> grown boxes (d, n)
+        self._slack = 0.0  # rounding slack of the grown boxes, set with _boxes
         self._grown_py: dict = {}  # see _grown_lists
         self._grids: dict = {}  # see _grid
         self._exact_queries = 0
@@ -263,7 +265,7 @@ class CollisionWorld:
             self.checks += m
             return [None] * m
         grid = self._grid(c)
-        lo_l, hi_l = self._grown_lists(c) if grid is not None else (None, None)
+        lo_l, hi_l = self._grown_lists(c) if grid is not None else ([], [])
         pad = self._slack if grid is not None else 0.0
         obstacles = self.obstacles
         a_l, b_l = a.tolist(), b.tolist()
@@ -315,15 +317,14 @@ class CollisionWorld:
         """
         lo, hi = self._grown_boxes(c)
         d = b - a
-        t0 = t1 = None
+        t0, t1 = np.zeros(lo.shape[1]), np.ones(lo.shape[1])  # the segment's own 0..1
         with np.errstate(divide="ignore", invalid="ignore"):
             for k in range(lo.shape[0]):
                 inv = 1.0 / d[k] if d[k] != 0.0 else math.copysign(math.inf, d[k])
                 u = (lo[k] - a[k]) * inv
                 v = (hi[k] - a[k]) * inv
-                near, far = np.minimum(u, v), np.maximum(u, v)
-                t0 = np.maximum(near, 0.0) if t0 is None else np.maximum(t0, near)
-                t1 = np.minimum(far, 1.0) if t1 is None else np.minimum(t1, far)
+                t0 = np.maximum(t0, np.minimum(u, v))
+                t1 = np.minimum(t1, np.maximum(u, v))
         crossed = (t0 <= t1).nonzero()[0]
         return list(zip(t0[crossed].tolist(), crossed.tolist()))
 

@@ -180,18 +180,18 @@ class Fillet:
                 cx, cy = v[3], v[4]
                 rows.append([knots[k], cx, cy, 0.0, 0.0, 1.0, math.atan2(v[6] - cy, v[5] - cx), v[2]])
                 arc_pieces = arc_pieces or knots[k + 1] > knots[k]
-        V = np.array(V)
+        table = np.array(V)
         return cls(
             pts,
             radius,
-            V[:, 0],
-            V[:, 1],
-            V[:, 2],
-            V[:, 3:5],
-            V[:, 5:7],
-            V[:, 7:9],
+            table[:, 0],
+            table[:, 1],
+            table[:, 2],
+            table[:, 3:5],
+            table[:, 5:7],
+            table[:, 7:9],
             np.array(knots),
-            V[:, 9],
+            table[:, 9],
             np.array(Ls),
             np.array(rows),
             arc_pieces and radius > 0,

@@ -7,6 +7,7 @@ collision world; `flyable.make_flyable` runs them in order.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -110,6 +111,7 @@ def _push_ground(poly: Array, curve: Curve, gi: int, times: int) -> Array:
 
 def _push_profile(poly: Array, curve: Curve, i: int, times: int) -> Array:
     pr = curve.profile
+    assert pr is not None, "a profile fix needs a 3D polyline"
     p = pr.pts
     a = p[i] - p[i - 1]
     b = p[i + 1] - p[i]
@@ -291,7 +293,7 @@ def _flat_free(world, xy: Array, z: float, clearance: float, hint: list[int] | N
     """The ground track xy flown level at z keeps `clearance`. `hint` holds the chord that last blocked
     (checked first: the bisection's blocked levels are mostly blocked by the same chord)."""
     pts = np.column_stack([xy, np.full(len(xy), z)])
-    order = range(len(pts) - 1)
+    order: Sequence[int] = range(len(pts) - 1)
     if hint:
         first = hint[0]
         order = [first, *range(first), *range(first + 1, len(pts) - 1)]
@@ -461,7 +463,7 @@ def vertical_manoeuvre(
     options = [[r] for r in runs] + ([runs] if len(runs) > 1 else [])
     reason = ""
     for option in options:
-        new, marks = base, []
+        new, marks = base, list[int]()
         for run in reversed(option):  # from the end, so earlier indices stay valid
             lifted, marked, why = _lift(
                 new, build_curve(new, r1, r2, memo) if marks else curve, run[0], run[-1], world, r2

@@ -78,7 +78,7 @@ def _arcs(curve: Curve, poly: Array) -> tuple[Arc, ...]:
             angle,
             tuple(where[2 * j]),
             tuple(where[2 * j + 1]),
-            tuple(map(float, center)),
+            (float(center[0]), float(center[1])),
         )
         for j, (plane, corner, radius, angle, center, _, _) in enumerate(found)
     ]

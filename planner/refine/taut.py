@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,6 +36,7 @@ import numpy as np
 from planner.shapes import Box, Cone, Cylinder, Prism, Sphere
 from planner.subgoal import rules as subgoal_rules
 from planner.subgoal.helpers3d import best_on_edge, clears_circle, cumulative_lengths, extruded_frame
+from planner.subgoal.registry import Detour
 
 Array = np.ndarray
 Point = tuple[float, float, float]
@@ -76,7 +78,7 @@ class _AxisWrap:
     e1: Array
     e2: Array
     u: Array
-    radius_at: object  # w -> radius round the axis there
+    radius_at: Callable[[float], float]  # w -> radius round the axis there
     side: int  # +1 counter-clockwise in (e1, e2)
     points: list[Point] = field(default_factory=list)
     step_deg: float = ARC_STEP_DEG
@@ -271,11 +273,11 @@ def _axis(origin, u: Array, radius_at, run: list[Point], prev: Point, nxt: Point
     return _AxisWrap(np.asarray(origin, float), e1, e2, u, radius_at, _turn_side(run, prev, nxt, e1, e2), run)
 
 
-def _elements(world, path: Array, keys: list, margin: float) -> list:
+def _elements(world, path: Array | Sequence[Sequence[float]], keys: list, margin: float) -> list:
     by_id = {id(o): o for o in world.obstacles}
     lo = world.bounds.min if world.bounds is not None else None
     hi = world.bounds.max if world.bounds is not None else None
-    pts = [tuple(float(x) for x in p) for p in path]
+    pts: list[Point] = [(float(p[0]), float(p[1]), float(p[2])) for p in path]
     out: list = []
     i = 0
     while i < len(pts):
@@ -485,8 +487,10 @@ def _repair(
         obstacle = world.obstacles[hit.index]
         best, best_len = None, math.inf
         for detour in subgoal_rules.candidates(obstacle, np.asarray(a), np.asarray(b), margin):
-            chain = getattr(detour, "points", None)
-            if chain is None or not all(world.in_bounds(q) for q in chain):
+            if not isinstance(detour, Detour):
+                continue  # a bare point names no feature to pull along
+            chain = detour.points
+            if not all(world.in_bounds(q) for q in chain):
                 continue
             inserted = _elements(world, [a, *chain, b], [None, *detour.keys, None], margin)[1:-1]
             trial = (
@@ -523,9 +527,10 @@ def pull_taut(
     elements = _elements(world, path, keys, margin)
     _sweep(elements, sweeps, rel_tol)
     check = _Checker(world, clearance)
-    elements = _repair(world, check, elements, margin, sweeps, rel_tol)
-    if elements is None or _length(_flatten(elements)) > _length([tuple(p) for p in path]):
+    repaired = _repair(world, check, elements, margin, sweeps, rel_tol)
+    if repaired is None or _length(_flatten(repaired)) > _length([tuple(p) for p in path]):
         return None  # no better than the path given: the caller's checked tightening works from that
+    elements = repaired
     best = np.array(_flatten(elements))
     length = _length(_flatten(elements))
     k = 1

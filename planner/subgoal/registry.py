@@ -35,14 +35,32 @@ level and answers the lookups, so the registry is complete once it is imported.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 Array = np.ndarray
-CandidatesFn = Callable[[object, Array, Array, float], "list[Array]"]
-PaperFn = Callable[[object, Array, Array, Array, float], Array | None]
+
+
+@dataclass(frozen=True)
+class Detour:
+    """Points visited in order, each known to the closed set by its key (any hashable).
+
+    What a rule may return instead of a bare point or chain, naming the
+    feature each point stands for (`planner.subgoal.search`).
+    """
+
+    points: Array  # (k, d)
+    keys: tuple
+
+
+Alternative = Array | Detour  # a point (d,), a chain (k, d), or a Detour
+# The obstacle is Any: a rule is registered for its own shape class, a relation between the key and
+# the function's first parameter that the type system cannot state for the registry as a whole.
+CandidatesFn = Callable[[Any, Array, Array, float], Sequence[Alternative]]
+PaperFn = Callable[..., Array | None]  # (obstacle, s, f, hit_point, margin[, in_bounds=]) -> point(s) or None
 
 
 @dataclass(frozen=True)

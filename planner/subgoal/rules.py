@@ -6,10 +6,12 @@ and 3D shapes' rules; a rule for a base class serves its subclasses.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from planner.subgoal import rules2d, rules3d  # noqa: F401  (register the built-in rules)
-from planner.subgoal.registry import Rule, register, rules
+from planner.subgoal.registry import Alternative, Rule, register, rules
 
 Array = np.ndarray
 
@@ -25,7 +27,7 @@ def rule_for(obstacle) -> Rule | None:
     return None
 
 
-def candidates(obstacle, s, f, margin: float) -> list[Array]:
+def candidates(obstacle, s, f, margin: float) -> Sequence[Alternative]:
     """Alternative sub-goals around `obstacle` for s -> f (empty without a rule)."""
     rule = rule_for(obstacle)
     if rule is None:

@@ -41,7 +41,7 @@ from planner.subgoal.helpers3d import (
     cumulative_lengths,
     extruded_frame,
 )
-from planner.subgoal.search import Detour
+from planner.subgoal.registry import Detour
 
 _STEP = math.radians(15.0)  # angular step of the circumscribed polygon on curved detours
 _KEY_STEP = math.radians(15.0)  # cells by which the closed set knows points round a ball
@@ -511,8 +511,8 @@ def _greedy(candidates_fn):
     return paper
 
 
-for _cls in (Box, Prism):
-    registry.register(_cls, candidates=candidates_extruded, paper=paper_extruded, paper_in_bounds=True)
+for _extruded in (Box, Prism):
+    registry.register(_extruded, candidates=candidates_extruded, paper=paper_extruded, paper_in_bounds=True)
 for _cls, _fn in (
     (Sphere, candidates_sphere),
     (Ellipsoid, candidates_ellipsoid),

@@ -32,16 +32,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planner.subgoal.registry import CandidatesFn, Detour
+
 Array = np.ndarray
-CandidatesFn = Callable[[object, Array, Array, float], "list[Array]"]
 
-
-@dataclass(frozen=True)
-class Detour:
-    """Points visited in order, each known to the closed set by its key (any hashable)."""
-
-    points: Array  # (k, d)
-    keys: tuple
+__all__ = ["Detour", "SearchResult", "point_key", "subgoal_search"]
 
 
 @dataclass(frozen=True)
@@ -153,7 +148,7 @@ def subgoal_search(
     push(0, to_goal)
     while heap:
         rank, _, node, chain, ranked = heapq.heappop(heap)
-        if not ranked and expansions >= bound_after:
+        if not ranked and lower_bound is not None and expansions >= bound_after:
             first = chain[0][0]
             better = g[node] + dist(points[node], first) + lower_bound(np.array(first))
             if better > rank + 1e-9:

@@ -6,6 +6,7 @@ Only `planner.viz.plot` imports this module; algorithm code never does.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -18,7 +19,7 @@ from planner.result import PlanResult  # noqa: E402
 from planner.scene import Scene  # noqa: E402
 from planner.shapes import Box, Cone, Ellipsoid, Prism, Sphere  # noqa: E402
 
-_FACE = dict(facecolor="0.75", edgecolor="0.35", alpha=0.6, linewidth=0.6)
+_FACE: dict[str, Any] = dict(facecolor="0.75", edgecolor="0.35", alpha=0.6, linewidth=0.6)
 
 
 def _ring(n: int = 48) -> np.ndarray:
@@ -78,9 +79,9 @@ def _draw_3d(ax, o) -> None:
         local = np.stack(
             [axes[0] * np.cos(u) * np.sin(v), axes[1] * np.sin(u) * np.sin(v), axes[2] * np.cos(v)], -1
         )
-        pts = local.reshape(-1, 3)
-        pts = o.to_world(pts) if isinstance(o, Ellipsoid) else pts + np.asarray(o.center)
-        pts = pts.reshape(local.shape)
+        flat = local.reshape(-1, 3)
+        world = o.to_world(flat) if isinstance(o, Ellipsoid) else flat + np.asarray(o.center)
+        pts = np.asarray(world).reshape(local.shape)
         ax.plot_wireframe(pts[..., 0], pts[..., 1], pts[..., 2], color="0.5", linewidth=0.3)
         return
     h = np.linspace(0, 1, 8)
@@ -110,10 +111,11 @@ def plot_scene_3d(scene: Scene, result: PlanResult | None, out: str | Path, titl
         _draw_3d(persp, o)
     path = np.asarray(result.path) if result is not None and result.path else np.zeros((0, 3))
     corners = np.asarray(result.corners) if result is not None and result.corners else np.zeros((0, 3))
-    for pts, style in (
+    styles: list[tuple[np.ndarray, dict[str, Any]]] = [
         (corners, dict(color="tab:orange", linestyle="--", linewidth=0.8)),
         (path, dict(color="tab:blue", linewidth=1.4)),
-    ):
+    ]
+    for pts, style in styles:
         if len(pts):
             top.plot(pts[:, 0], pts[:, 1], **style)
             side.plot(pts[:, 0], pts[:, 2], **style)
