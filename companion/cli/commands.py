@@ -12,9 +12,9 @@ import asyncio
 import json
 import signal
 import sys
-from collections.abc import Awaitable, Callable
+from collections.abc import Callable, Coroutine
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from companion.cli.options import (
     EXIT_CODES,
@@ -40,7 +40,7 @@ if TYPE_CHECKING:
 
 DEFAULT_LISTEN = "udpin:127.0.0.1:14550"
 
-Handler = Callable[[argparse.Namespace], Awaitable[int]]
+Handler = Callable[[argparse.Namespace], Coroutine[Any, Any, int]]  # what asyncio.run takes
 
 
 class CliError(CompanionError):
@@ -212,7 +212,9 @@ async def run_plan_command(args: argparse.Namespace) -> int:
                     _print_items(items)
             else:
                 plan = plans.Plan(
-                    **{kind: items},
+                    mission=items if kind == "mission" else [],
+                    fence=items if kind == "fence" else [],
+                    rally=items if kind == "rally" else [],
                     firmware_type=vehicle.autopilot.autopilot,
                     vehicle_type=vehicle.autopilot.vehicle_type,
                 )

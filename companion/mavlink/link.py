@@ -15,6 +15,7 @@ from __future__ import annotations
 import asyncio
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from typing import Any, TypeAlias
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -22,7 +23,9 @@ from companion.mavlink import extensions
 from companion.mavlink.signing import SigningConfig
 from companion.mavlink.transport import Transport, open_transport, parse_url
 
-Message = mavlink.MAVLink_message
+# pymavlink's MAVLink_message. pymavlink ships no type information and every message class sets its
+# own fields at run time (msg.command, msg.text, ...), so to the type checker a message is Any.
+Message: TypeAlias = Any
 Predicate = Callable[[Message], bool]
 
 MAV_COMP_ID_ONBOARD_COMPUTER = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER  # 191

@@ -20,6 +20,7 @@ MISSION_ACK(OPERATION_CANCELLED) to the vehicle and leaves no task behind.
 from __future__ import annotations
 
 import asyncio
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from enum import Enum, IntEnum
@@ -183,7 +184,7 @@ class MissionClient:
                         sub,
                         mission_type,
                         ("MISSION_ITEM_INT", "MISSION_ITEM"),
-                        lambda r=request: self.link.send(r),
+                        functools.partial(self.link.send, request),
                         f"no item {seq} of {count}",
                     )
                     if 0 <= msg.seq < count and msg.seq not in items:
