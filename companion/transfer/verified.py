@@ -42,7 +42,7 @@ from companion.geo.geodesy import GeoPoint
 from companion.mavlink.heartbeat import Autopilot, Flavour
 from companion.mavlink.items import MissionItem
 from companion.mavlink.mission import Download, MissionError, MissionType
-from companion.transfer.compare import plans_equal
+from companion.transfer.compare import plans_equal, read_back_differences
 from companion.transfer.validate import validate_items
 
 log = logging.getLogger("geoplan.upload")
@@ -199,16 +199,9 @@ async def _upload_and_verify(
         return False, 0, [], f"read-back: {exc}"
     if plans_equal(items, got.items, mission_type, client.autopilot):
         return True, got.opaque_id, got.items, ""
-    return False, got.opaque_id, got.items, f"read-back differs ({_difference(items, got.items)})"
-
-
-def _difference(sent: list[MissionItem], stored: list[MissionItem]) -> str:
-    if len(sent) != len(stored):
-        return f"{len(stored)} items stored, {len(sent)} sent"
-    for a, b in zip(sent, stored):
-        if a.seq > 0 and not a.with_seq(b.seq).same_as(b):
-            return f"item {b.seq} differs"
-    return "items differ"
+    found = read_back_differences(items, got.items, mission_type, client.autopilot)
+    shown = "; ".join(found[:3]) + (f"; {len(found) - 3} more" if len(found) > 3 else "")
+    return False, got.opaque_id, got.items, f"read-back differs ({shown or 'items differ'})"
 
 
 async def upload_verified(
