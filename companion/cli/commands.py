@@ -28,11 +28,14 @@ from companion.cli.options import (
 )
 from companion.errors import CompanionError
 from companion.geo.fence_world import validate_fence
+from companion.geo.geodesy import GeoPoint
 from companion.mavlink.connection import Connection, connect
+from companion.mavlink.errors import LinkError
 from companion.mavlink.items import MissionItem
 from companion.mavlink.mission import MissionType
 from companion.mavlink.params import Param
 from companion.transfer.validate import validate_items
+from companion.transfer.vehicle_form import for_vehicle, from_vehicle, has_home_item
 from companion.transfer.verified import upload_verified
 
 if TYPE_CHECKING:
@@ -189,6 +192,17 @@ def _print_items(items: list[MissionItem]) -> None:
         )
 
 
+async def _home_of(vehicle: Connection, items: list[MissionItem]) -> GeoPoint:
+    """Home for a plan file's seq 0 when the vehicle stores none (PX4): HOME_POSITION, else the first
+    position item, else 0, 0, 0 (the file still loads; a ground station shows home there)."""
+    try:
+        h = await vehicle.telemetry.home(timeout_s=3.0)
+        return GeoPoint(h.lat_deg, h.lon_deg, h.alt_msl_m)
+    except LinkError:
+        first = next((it for it in items if it.is_position and (it.lat_deg or it.lon_deg)), None)
+        return GeoPoint(first.lat_deg, first.lon_deg, 0.0) if first else GeoPoint(0.0, 0.0, 0.0)
+
+
 async def run_plan_command(args: argparse.Namespace) -> int:
     from companion.files import plans  # the plan file formats, loaded only when a file is used
 
@@ -203,8 +217,12 @@ async def run_plan_command(args: argparse.Namespace) -> int:
         if kind == "fence":
             validate_fence(items)  # the service's fence rules
     async with await open_connection(args) as vehicle:
+        if kind == "mission" and args.action == "upload":
+            items = for_vehicle(items, vehicle.autopilot)  # PX4: no home item, DO_JUMPs one lower
         if args.action == "download":
             items = await vehicle.mission.download(mission_type)
+            if kind == "mission" and not has_home_item(vehicle.autopilot):
+                items = from_vehicle(items, vehicle.autopilot, await _home_of(vehicle, items))
             if args.file is None:
                 if args.json:
                     _print_json({"kind": kind, "items": [_item_json(it) for it in items]})

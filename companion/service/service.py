@@ -30,7 +30,7 @@ from enum import Enum
 from pathlib import Path
 
 from companion.errors import CompanionError
-from companion.files.plans import Plan, save_plan, with_home
+from companion.files.plans import Plan, save_plan
 from companion.geo.fence_items import FenceError
 from companion.geo.fence_world import FenceWorld, fence_to_world
 from companion.geo.geodesy import GeoPoint
@@ -55,6 +55,7 @@ from companion.planning.mission import MissionPlanError, PlannedMission, plan_mi
 from companion.service import report
 from companion.service.config import ServiceConfig
 from companion.transfer.compare import plans_equal
+from companion.transfer.vehicle_form import for_vehicle, from_vehicle
 from companion.transfer.verified import UploadOutcome, UploadStatus, upload_verified
 
 log = logging.getLogger("geoplan.service")
@@ -96,10 +97,9 @@ class Snapshot:
 
     @property
     def mission_with_home(self) -> list[MissionItem]:
-        """The mission with seq 0 = home, the shape mission.py plans (PX4 stores no home item)."""
-        if self.autopilot.flavour is Flavour.ARDUPILOT:
-            return list(self.mission)
-        return with_home(self.home, list(self.mission))
+        """The mission with seq 0 = home, the shape mission.py plans (PX4 stores no home item:
+        home is put in front and its DO_JUMP targets move up by one, `vehicle_form`)."""
+        return from_vehicle(list(self.mission), self.autopilot, self.home)
 
 
 @dataclass(frozen=True)
@@ -113,13 +113,9 @@ class Planned:
     plan_s: float
 
     def items_for(self, autopilot: Autopilot) -> list[MissionItem]:
-        """The items to upload (PX4: without the home item mission.py works with)."""
-        items = self.mission.items
-        return (
-            items
-            if autopilot.flavour is Flavour.ARDUPILOT
-            else [it.with_seq(i) for i, it in enumerate(items[1:])]
-        )
+        """The items to upload in the vehicle's numbering (PX4: without the home item mission.py works
+        with, DO_JUMP targets one lower, `vehicle_form.for_vehicle`)."""
+        return for_vehicle(self.mission.items, autopilot)
 
 
 class PlanRefused(CompanionError):

@@ -37,13 +37,16 @@ from enum import Enum
 from pathlib import Path
 from typing import Protocol
 
+from companion.errors import InputError
 from companion.files.plans import Plan, save_plan, with_home
 from companion.geo.geodesy import GeoPoint
 from companion.mavlink.heartbeat import Autopilot, Flavour
 from companion.mavlink.items import MissionItem
 from companion.mavlink.mission import Download, MissionError, MissionType
 from companion.transfer.compare import plans_equal, read_back_differences
+from companion.transfer.feasibility import mission_refusal
 from companion.transfer.validate import validate_items
+from companion.transfer.vehicle_form import from_vehicle, unsupported_reason
 
 log = logging.getLogger("geoplan.upload")
 
@@ -145,7 +148,7 @@ def backup_mission(
     ardupilot = autopilot is None or autopilot.flavour is Flavour.ARDUPILOT
     mission = list(items)
     if not ardupilot and home is not None:
-        mission = with_home(home, mission)
+        mission = from_vehicle(mission, autopilot, home)  # home in front, DO_JUMP targets counting it
     elif not mission and home is not None:
         mission = with_home(home, [])
     plan_home = (
@@ -227,6 +230,9 @@ async def upload_verified(
     The backup is written before the first item is sent.
     """
     validate_items(items, mission_type)
+    why_not = unsupported_reason(list(items), mission_type, client.autopilot)
+    if why_not is not None:  # PX4 refuses the whole upload for one such item: send nothing
+        raise InputError(f"{mission_type.name.lower()} {why_not}")
     if validate is not None:
         validate(list(items))
     renumbered = [it.with_seq(i) for i, it in enumerate(items)]
@@ -248,6 +254,11 @@ async def upload_verified(
     attempts = 0
     for attempts in range(1, config.attempts + 1):
         ok, mission_id, stored, why = await _upload_and_verify(client, renumbered, mission_type)
+        if ok and mission_type is MissionType.MISSION:  # PX4 stores a mission it will not fly
+            why = await mission_refusal(client, mission_id, renumbered) or ""
+            if why:
+                log.warning("uploaded %s read back equal, but not flyable: %s", kind, why)
+                break  # the same mission would be refused again: restore the original
         if ok:
             log.info("uploaded %d items, read back and equal (attempt %d)", len(renumbered), attempts)
             return UploadOutcome(UploadStatus.UPLOADED, backup, attempts, 0, mission_id, "", tuple(stored))
