@@ -155,6 +155,16 @@ def _vector(value: Any, n: int, where: str) -> tuple[float, ...]:
     return tuple(_number(v, f"{where}[{i}]") for i, v in enumerate(value))
 
 
+def _vec2(value: Any, where: str) -> tuple[float, float]:
+    x, y = _vector(value, 2, where)
+    return x, y
+
+
+def _vec3(value: Any, where: str) -> tuple[float, float, float]:
+    x, y, z = _vector(value, 3, where)
+    return x, y, z
+
+
 class _SceneReader:
     """Reads one scene dict, checking every rule of the format in order."""
 
@@ -245,7 +255,7 @@ _FIELDS = {
 def _convex_vertices(raw: Any, where: str) -> tuple[tuple[float, float], ...]:
     if not isinstance(raw, list) or len(raw) < 3:
         raise SceneError(f"{where}: a polygon needs at least 3 vertices")
-    pts = tuple(_vector(v, 2, f"{where}[{i}]") for i, v in enumerate(raw))
+    pts = tuple(_vec2(v, f"{where}[{i}]") for i, v in enumerate(raw))
     if not is_convex_polygon(np.asarray(pts)):
         raise SceneError(f"{where}: polygon must be convex and simple (no repeated vertices, non-zero area)")
     return pts
@@ -263,7 +273,7 @@ def _read_obstacle(raw: Any, index: int, dim: int) -> Obstacle:
         raise SceneError(
             f"{where}: type must be one of {sorted(shapes)} in a {dim}D scene, got {kind!r}{hint}"
         )
-    required, optional = _FIELDS[kind]
+    required, optional = _FIELDS[str(kind)]  # kind is one of the shape names: checked above
     missing = required - set(raw)
     if missing:
         raise SceneError(f"{where} ({kind}): missing field(s) {sorted(missing)}")
@@ -274,33 +284,33 @@ def _read_obstacle(raw: Any, index: int, dim: int) -> Obstacle:
     yaw = _number(raw.get("yaw", 0.0), f"{w}.yaw")
 
     if kind == "rectangle":
-        size = _vector(raw["size"], 2, f"{w}.size")
+        size = _vec2(raw["size"], f"{w}.size")
         [_positive(s, f"{w}.size[{i}]") for i, s in enumerate(size)]
-        return Rectangle(_vector(raw["center"], 2, f"{w}.center"), size, yaw)
+        return Rectangle(_vec2(raw["center"], f"{w}.center"), size, yaw)
     if kind == "polygon":
         return Polygon(_convex_vertices(raw["vertices"], f"{w}.vertices"))
     if kind == "circle":
-        return Circle(_vector(raw["center"], 2, f"{w}.center"), _positive(raw["radius"], f"{w}.radius"))
+        return Circle(_vec2(raw["center"], f"{w}.center"), _positive(raw["radius"], f"{w}.radius"))
     if kind == "ellipse":
-        axes = _vector(raw["axes"], 2, f"{w}.axes")
+        axes = _vec2(raw["axes"], f"{w}.axes")
         [_positive(a, f"{w}.axes[{i}]") for i, a in enumerate(axes)]
-        return Ellipse(_vector(raw["center"], 2, f"{w}.center"), axes, yaw)
+        return Ellipse(_vec2(raw["center"], f"{w}.center"), axes, yaw)
     if kind == "box":
-        size = _vector(raw["size"], 3, f"{w}.size")
-        [_positive(s, f"{w}.size[{i}]") for i, s in enumerate(size)]
-        return Box(_vector(raw["center"], 3, f"{w}.center"), size, yaw)
+        size3 = _vec3(raw["size"], f"{w}.size")
+        [_positive(s, f"{w}.size[{i}]") for i, s in enumerate(size3)]
+        return Box(_vec3(raw["center"], f"{w}.center"), size3, yaw)
     if kind == "prism":
-        z = _vector(raw["z"], 2, f"{w}.z")
+        z = _vec2(raw["z"], f"{w}.z")
         if not z[0] < z[1]:
             raise SceneError(f"{w}.z: zmin {z[0]:g} must be below zmax {z[1]:g}")
         return Prism(_convex_vertices(raw["vertices"], f"{w}.vertices"), z)
     if kind == "sphere":
-        return Sphere(_vector(raw["center"], 3, f"{w}.center"), _positive(raw["radius"], f"{w}.radius"))
+        return Sphere(_vec3(raw["center"], f"{w}.center"), _positive(raw["radius"], f"{w}.radius"))
     if kind == "ellipsoid":
-        axes = _vector(raw["axes"], 3, f"{w}.axes")
-        [_positive(a, f"{w}.axes[{i}]") for i, a in enumerate(axes)]
-        return Ellipsoid(_vector(raw["center"], 3, f"{w}.center"), axes, yaw)
-    base = _vector(raw["base"], 3, f"{w}.base")
+        axes3 = _vec3(raw["axes"], f"{w}.axes")
+        [_positive(a, f"{w}.axes[{i}]") for i, a in enumerate(axes3)]
+        return Ellipsoid(_vec3(raw["center"], f"{w}.center"), axes3, yaw)
+    base = _vec3(raw["base"], f"{w}.base")
     radius = _positive(raw["radius"], f"{w}.radius")
     height = _positive(raw["height"], f"{w}.height")
     return (Cylinder if kind == "cylinder" else Cone)(base, radius, height)

@@ -431,7 +431,7 @@ def plan_from_waypoints_text(text: str) -> Plan:
         raise PlanError("waypoints: first line must be the header 'QGC WPL 110'")
     if lines[0].split()[-1] != "110":
         raise PlanError(f"waypoints: version {lines[0].split()[-1]!r} is not supported (need 110)")
-    items = []
+    items: list[MissionItem] = []
     for n, line in enumerate(lines[1:], start=2):
         fields = line.strip().split("\t")
         if len(fields) != 12:

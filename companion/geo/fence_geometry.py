@@ -257,7 +257,8 @@ def _pockets(v: np.ndarray, x0: float, y0: float, x1: float, y1: float) -> list[
         return None
 
     corners = [(0.0, (x0, y0)), (w, (x1, y0)), (w + h, (x1, y1)), (2 * w + h, (x0, y1))]
-    on = [k for k in range(len(v)) if s_of(v[k]) is not None]
+    s_on = {k: sk for k in range(len(v)) if (sk := s_of(v[k])) is not None}  # vertices on the box
+    on = list(s_on)
     out = []
     n = len(v)
     for t in range(len(on)):
@@ -265,7 +266,7 @@ def _pockets(v: np.ndarray, x0: float, y0: float, x1: float, y1: float) -> list[
         chain = [v[(ia + k) % n] for k in range(((ib - ia) % n) + 1)] if ib != ia else None
         if chain is None:
             continue
-        sa, sb = s_of(v[ia]), s_of(v[ib])
+        sa, sb = s_on[ia], s_on[ib]
         # Walk clockwise from b to a: perimeter coordinate decreasing from sb to sa.
         span = (sb - sa) % perim
         between = sorted(((sb - sc) % perim, c) for sc, c in corners if 0 < (sb - sc) % perim < span)
@@ -314,14 +315,20 @@ def _segment_distance(p: np.ndarray, q: np.ndarray, a: np.ndarray, b: np.ndarray
     return min(point_seg(p, a, b), point_seg(q, a, b), point_seg(a, p, q), point_seg(b, p, q))
 
 
-def breaks(zone: FenceZone, start: Sequence[float], goal: Sequence[float], clearance_m: float) -> bool:
+def breaks(
+    zone: FenceZone,
+    start: np.ndarray | Sequence[float],
+    goal: np.ndarray | Sequence[float],
+    clearance_m: float,
+) -> bool:
     """Whether the straight leg start->goal enters the zone or its clearance (leaves it, for inclusion)."""
     p, q = np.asarray(start[:2], float), np.asarray(goal[:2], float)
     if zone.kind == "circle" and not zone.inclusion:
-        c = np.asarray(zone.center_m, float)
+        center, radius = zone.circle
+        c = np.asarray(center, float)
         d = q - p
         t = 0.0 if not d.any() else float(np.clip(np.dot(c - p, d) / np.dot(d, d), 0.0, 1.0))
-        return float(np.linalg.norm(p + t * d - c)) < zone.radius_m + clearance_m
+        return float(np.linalg.norm(p + t * d - c)) < radius + clearance_m
     verts = np.asarray(zone.vertices_m, float)
     edges = zip(verts, np.roll(verts, -1, axis=0))
     near_edge = min(_segment_distance(p, q, a, b) for a, b in edges) < clearance_m

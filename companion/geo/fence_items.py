@@ -105,6 +105,13 @@ class FenceZone:
     def first_seq(self) -> int:
         return self.seqs[0]
 
+    @property
+    def circle(self) -> tuple[tuple[float, float], float]:
+        """(centre, radius) in metres of a circle zone; TypeError for a polygon zone."""
+        if self.center_m is None or self.radius_m is None:
+            raise TypeError(f"fence zone at seq {self.first_seq} is a {self.kind}, not a circle")
+        return self.center_m, self.radius_m
+
 
 # ====================================================================== parsing the items
 

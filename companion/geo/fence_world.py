@@ -131,7 +131,8 @@ class FenceWorld:
             )
         for z in self.zones:
             if z.kind == "circle":
-                d = math.dist(p[:2], z.center_m) - z.radius_m  # >0 outside
+                center, radius = z.circle
+                d = math.dist(p[:2], center) - radius  # >0 outside
             else:
                 d = signed_distance(np.asarray(z.vertices_m), p[:2])
             if z.inclusion and d > -c:
@@ -247,10 +248,8 @@ def fence_to_world(
         xy = [(0.0, 0.0)] + [enu[id(p)] for p in pts]
         for z in zones:
             if z.kind == "circle":
-                xy += [
-                    (z.center_m[0] - z.radius_m, z.center_m[1] - z.radius_m),
-                    (z.center_m[0] + z.radius_m, z.center_m[1] + z.radius_m),
-                ]
+                (cx, cy), r = z.circle
+                xy += [(cx - r, cy - r), (cx + r, cy + r)]
         a = np.array(xy)
         xmin, ymin = a.min(axis=0) - OPEN_PAD_M
         xmax, ymax = a.max(axis=0) + OPEN_PAD_M

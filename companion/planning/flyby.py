@@ -121,12 +121,18 @@ class FlyBy:
         return (float(lead[0]), float(lead[1]), float(v[2]))
 
     def _breaks(self, a: np.ndarray, b: np.ndarray) -> bool:
-        c = self.world.clearance_m - CHECK_SLACK_M
-        return any(breaks(zone, a, b, c) for zone in self.world.zones)
+        world = self.world
+        if world is None:  # no fence: nothing to come near
+            return False
+        c = world.clearance_m - CHECK_SLACK_M
+        return any(breaks(zone, a, b, c) for zone in world.zones)
 
 
 def turn_arc(
-    prev: Sequence[float], corner: Sequence[float], nxt: Sequence[float], radius_m: float
+    prev: np.ndarray | Sequence[float],
+    corner: np.ndarray | Sequence[float],
+    nxt: np.ndarray | Sequence[float],
+    radius_m: float,
 ) -> np.ndarray:
     """(k, 2) points on the arc of `radius_m` tangent to prev->corner and corner->nxt (ground track)."""
     p, v, n = (np.asarray(q, float)[:2] for q in (prev, corner, nxt))

@@ -12,6 +12,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
+import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.geo.fence_world import FenceWorld
@@ -147,9 +148,12 @@ class LegPlanner:
     method: str = "subgoal"
     extra_clearance_m: float = 0.0
 
-    def __call__(self, start: Sequence[float], goal: Sequence[float]) -> list[Point] | LegFailure:
+    def __call__(
+        self, start_enu: np.ndarray | Sequence[float], goal_enu: np.ndarray | Sequence[float]
+    ) -> list[Point] | LegFailure:
+        start, goal = _point(start_enu), _point(goal_enu)
         if self.extra_clearance_m > 0:
-            got: list[Point] | LegFailure = LegFailure("a leg end lies within the widened clearance")
+            failure = LegFailure("a leg end lies within the widened clearance")
             for (
                 scale
             ) in WIDEN_RETRIES:  # a slightly wider clearance where the search fails on a degenerate case
@@ -160,9 +164,15 @@ class LegPlanner:
                 got = plan_leg(wide, start, goal, self.r1_m, self.r2_m, self.method)
                 if not isinstance(got, LegFailure):
                     return got
-                log.info("leg with the widened clearance (+%.1f m): %s", extra, got.reason)
-            log.info("leg: planning with the fence's clearance (%s)", got.reason)
+                failure = got
+                log.info("leg with the widened clearance (+%.1f m): %s", extra, failure.reason)
+            log.info("leg: planning with the fence's clearance (%s)", failure.reason)
         return plan_leg(self.world, start, goal, self.r1_m, self.r2_m, self.method)
+
+
+def _point(p: np.ndarray | Sequence[float]) -> Point:
+    """An ENU point as plain floats."""
+    return float(p[0]), float(p[1]), float(p[2])
 
 
 def plan_leg(
@@ -194,7 +204,7 @@ def plan_leg(
         return LegFailure(f"{result.status.value}: {result.reason}" if result.reason else result.status.value)
     waypoints = result.extra.get("waypoints") if isinstance(result.extra, dict) else None
     path = waypoints if waypoints else result.path  # the autopilot's waypoints when the planner gives them
-    return [tuple(float(c) for c in p) for p in path[1:-1]]
+    return [_point(p) for p in path[1:-1]]
 
 
 def make_leg_planner(world: FenceWorld, limits: VehicleLimits, method: str = "subgoal") -> PlanLeg:

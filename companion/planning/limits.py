@@ -191,10 +191,8 @@ def derive_limits(
             else p.first(("FW_P_LIM_MAX", 1.0, "deg"))
         )
         max_pitch = pitch[0] if pitch else None
-    else:
-        a_h, a_h_name = None, ""
-        if r1 is None or r2 is None:
-            a_h, a_h_name = _copter_accel(kind, p)
+    elif r1 is None or r2 is None:
+        a_h, a_h_name = _copter_accel(kind, p)
         if r1 is None:
             r1 = speed**2 / a_h
             notes.append(f"R1 = V^2 / {a_h_name} = {r1:.1f} m")

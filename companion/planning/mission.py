@@ -287,7 +287,7 @@ def _add_leads(
                 continue
         got = lead(flight[j - 1][0], point, flight[j + 1][0], k is None)
         if got is not None:
-            before[(i, k)] = tuple(float(c) for c in got)
+            before[(i, k)] = (float(got[0]), float(got[1]), float(got[2]))
     new_inserts: dict[int, list[Point]] = {}
     new_legs: list[Leg] = []
     for leg in legs:

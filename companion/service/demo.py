@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from companion.errors import InputError
 from companion.files.plans import Plan, load_plan
 from companion.geo.fence_geometry import point_in_polygon, signed_distance
 from companion.geo.fence_world import FenceWorld
@@ -62,10 +63,8 @@ def track_clearance(world: FenceWorld, track_enu: np.ndarray) -> tuple[float, in
     outside = 0
     for zone in world.zones:
         if zone.kind == "circle" and not zone.inclusion:
-            d = (
-                np.hypot(track_enu[:, 0] - zone.center_m[0], track_enu[:, 1] - zone.center_m[1])
-                - zone.radius_m
-            )
+            (cx, cy), radius = zone.circle
+            d = np.hypot(track_enu[:, 0] - cx, track_enu[:, 1] - cy) - radius
             least = min(least, float(d.min()))
             continue
         verts = np.asarray(zone.vertices_m)
@@ -84,7 +83,10 @@ async def run_demo(out_dir: str | Path = ".", profile: str = "copter", picture: 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     plan = bundled_plan()
-    sim = SimVehicle(SimConfig(profile=profile, home=plan.home))
+    home = plan.home
+    if home is None:
+        raise InputError(f"{DEMO_PLAN}: the demo plan has no home position")
+    sim = SimVehicle(SimConfig(profile=profile, home=home))
     sim.set_plan(MissionType.FENCE, plan.fence)
     sim.set_plan(MissionType.MISSION, plan.mission)
     # The bundled fence's inclusion polygon is the operator's boundary; the circle around home
@@ -92,8 +94,10 @@ async def run_demo(out_dir: str | Path = ".", profile: str = "copter", picture: 
     sim.set_param("FENCE_TYPE", 5)
     await sim.start(f"udpin:127.0.0.1:{_free_port()}")
     try:
+        address = sim.address
+        assert address is not None, "a started udpin endpoint is bound"
         config = ServiceConfig(
-            connection=ConnectionConfig(url=f"udpout:127.0.0.1:{sim.address[1]}", heartbeat_timeout_s=5.0),
+            connection=ConnectionConfig(url=f"udpout:127.0.0.1:{address[1]}", heartbeat_timeout_s=5.0),
             watch=WatchConfig(),
         )
         config = replace(config, backup=replace(config.backup, dir=str(out / "backups")))
@@ -108,7 +112,6 @@ async def run_demo(out_dir: str | Path = ".", profile: str = "copter", picture: 
     finally:
         await sim.stop()
 
-    home = plan.home
     from companion.geo.geodesy import to_enu
 
     track_enu = (
@@ -143,12 +146,9 @@ def draw(
     fig, ax = plt.subplots(figsize=(10, 9), dpi=110)
     for zone in world.zones:
         if zone.kind == "circle" and not zone.inclusion:
-            ax.add_patch(Circle(zone.center_m, zone.radius_m, color="tab:red", alpha=0.35, lw=0))
-            ax.add_patch(
-                Circle(
-                    zone.center_m, zone.radius_m + world.clearance_m, fill=False, ec="tab:red", ls=":", lw=0.8
-                )
-            )
+            center, radius = zone.circle
+            ax.add_patch(Circle(center, radius, color="tab:red", alpha=0.35, lw=0))
+            ax.add_patch(Circle(center, radius + world.clearance_m, fill=False, ec="tab:red", ls=":", lw=0.8))
         elif zone.inclusion:
             ax.add_patch(Polygon(zone.vertices_m, closed=True, fill=False, ec="tab:green", lw=2))
         else:

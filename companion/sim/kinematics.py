@@ -88,7 +88,8 @@ def reached(state: State, target: tuple[float, float, float], limits: Limits) ->
 def mission_targets(items: list[MissionItem], home: GeoPoint) -> list[tuple[int, tuple[float, float, float]]]:
     """(seq, ENU target) of each position item after home; relative frames are above home."""
     out: list[tuple[int, tuple[float, float, float]]] = []
-    rows, seqs = [], []
+    rows: list[tuple[float, float, float]] = []
+    seqs: list[int] = []
     for item in items[1:]:
         if not (item.is_position and item.is_global):
             continue

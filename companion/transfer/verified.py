@@ -121,9 +121,12 @@ def backup_plan(
             label=label or "mission",
         )
     kind = mission_type.name.lower()
+    numbered = [it.with_seq(i) for i, it in enumerate(items)]
     plan = Plan(
         home=home,
-        **{kind: [it.with_seq(i) for i, it in enumerate(items)]},
+        mission=numbered if mission_type is MissionType.MISSION else [],
+        fence=numbered if mission_type is MissionType.FENCE else [],
+        rally=numbered if mission_type is MissionType.RALLY else [],
         firmware_type=autopilot.autopilot if autopilot else Plan.firmware_type,
         vehicle_type=autopilot.vehicle_type if autopilot else Plan.vehicle_type,
     )
