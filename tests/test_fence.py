@@ -207,7 +207,8 @@ def test_altitude_limits_follow_fence_type_bits():
     world = fence_to_world([], HOME, {**params, "FENCE_TYPE": 1 | 2 | 8})
     assert world.bounds_min[2] == 22.0 and world.bounds_max[2] == 148.0
     assert world.has_inclusion and world.violation([0, 0, 50]) is None
-    assert "outside inclusion circle" in world.violation([299.0, 0, 50])
+    why = world.violation([299.0, 0, 50])
+    assert "inclusion circle of 300 m round home" in why and "FENCE_RADIUS" in why and "seq -1" not in why
     assert "altitude" in world.violation([0, 0, 149.0])
 
 

@@ -89,6 +89,9 @@ class FenceLimits:
 # ====================================================================== zones and world
 
 
+HOME_CIRCLE_SEQ = -1  # the seq a FenceZone made from the home-circle parameters carries
+
+
 @dataclass(frozen=True)
 class FenceZone:
     """One fence zone in local ENU metres, with the convex pieces that represent it."""
@@ -104,6 +107,21 @@ class FenceZone:
     @property
     def first_seq(self) -> int:
         return self.seqs[0]
+
+    @property
+    def is_home_circle(self) -> bool:
+        """The autopilot's own circle round home (ArduPilot FENCE_RADIUS, PX4 GF_MAX_HOR_DIST), not an item."""
+        return self.seqs == (HOME_CIRCLE_SEQ,)
+
+    def describe(self) -> str:
+        """The zone as an operator finds it: its fence item, or the parameter circle round home."""
+        kind = "inclusion" if self.inclusion else "exclusion"
+        if self.is_home_circle:
+            return (
+                f"the inclusion circle of {self.radius_m:g} m round home (ArduPilot FENCE_RADIUS with FENCE_TYPE "
+                "bit 2, PX4 GF_MAX_HOR_DIST: raise the radius, or clear FENCE_TYPE bit 2, to fly further)"
+            )
+        return f"{kind} {self.kind} (seq {self.first_seq})"
 
     @property
     def circle(self) -> tuple[tuple[float, float], float]:

@@ -60,6 +60,7 @@ from companion.geo.fence_geometry import (
 from companion.geo.fence_items import (
     DEFAULT_CEILING_M,
     DEFAULT_FLOOR_M,
+    HOME_CIRCLE_SEQ,
     FenceError,
     FenceLimits,
     FenceZone,
@@ -136,9 +137,9 @@ class FenceWorld:
             else:
                 d = signed_distance(np.asarray(z.vertices_m), p[:2])
             if z.inclusion and d > -c:
-                return f"outside inclusion {z.kind} (seq {z.first_seq}) or within {c:g} m of its edge"
+                return f"outside {z.describe()} or within {c:g} m of its edge"
             if not z.inclusion and d < c:
-                return f"inside exclusion {z.kind} (seq {z.first_seq}) or within {c:g} m of it"
+                return f"inside {z.describe()} or within {c:g} m of it"
         return None
 
 
@@ -233,7 +234,13 @@ def fence_to_world(
         inclusion_boxes.append(box)
         zones.append(
             FenceZone(
-                "circle", True, (-1,), _tup(ngon), (0.0, 0.0), limits.home_radius_m, tuple(map(_tup, pieces))
+                "circle",
+                True,
+                (HOME_CIRCLE_SEQ,),
+                _tup(ngon),
+                (0.0, 0.0),
+                limits.home_radius_m,
+                tuple(map(_tup, pieces)),
             )
         )
         obstacles += [_prism(p, z_lo, z_hi) for p in pieces]

@@ -8,7 +8,6 @@ one small function so it follows the planner's API as that evolves.
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
@@ -17,7 +16,6 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.geo.fence_world import FenceWorld
 from companion.mavlink.heartbeat import Autopilot, Flavour
-from companion.planning.flyby import FlyBy
 from companion.planning.limits import LimitsConfig, LimitsError, VehicleKind, VehicleLimits, derive_limits
 from companion.planning.mission import LegFailure, PlanLeg
 
@@ -84,60 +82,12 @@ def vehicle_limits(
     return derive_limits(vehicle_kind(autopilot, config), params, config)
 
 
-def acceptance_radius_m(params: Mapping[str, float]) -> float:
-    """How far before a waypoint the autopilot counts it reached and turns for the next one.
-
-    ArduPlane WP_RADIUS [m], ArduCopter WP_RADIUS_M [m] (4.7) or WPNAV_RADIUS [cm], PX4 NAV_ACC_RAD [m];
-    0 when none is present.
-    """
-    for name, scale in (
-        ("WP_RADIUS_M", 1.0),
-        ("WPNAV_RADIUS", 0.01),
-        ("WP_RADIUS", 1.0),
-        ("NAV_ACC_RAD", 1.0),
-    ):
-        if name in params and math.isfinite(float(params[name])):
-            return abs(float(params[name])) * scale
-    return 0.0
-
-
-def corner_cut_m(acceptance_m: float, r1_m: float) -> float:
-    """The extra clearance for early waypoint switching: the sagitta of a chord of sqrt(2) A across an arc of radius R1.
-
-    A^2 / (4 R1) (A / 2 when A >= 2 R1) is how far inside a planned arc a
-    vehicle flies that switches waypoints `acceptance_m` early and chords
-    across the arc. The corners' lead points (companion/flyby.py) make the
-    vehicle start each turn where the planned arc starts, so on the
-    simulated plane's model the track keeps the fence's clearance without
-    it; the path keeps this much more as a buffer for what that model does
-    not have (wind, an autopilot that follows the line between waypoints or
-    scales its switching distance with the turn angle).
-    """
-    if acceptance_m <= 0 or r1_m <= 0:
-        return 0.0
-    if acceptance_m >= 2 * r1_m:
-        return acceptance_m / 2
-    return acceptance_m**2 / (4 * r1_m)
-
-
-def flyby_for(limits: VehicleLimits, params: Mapping[str, float], world: FenceWorld) -> FlyBy | None:
-    """The fixed wing's fly-by turns (acceptance radius, tightest turn) for its corners' lead points.
-
-    None for a multicopter (it slows down for its waypoints) or when no
-    acceptance radius parameter is present. See companion/flyby.py.
-    """
-    accept = acceptance_radius_m(params)
-    if not limits.kind.is_fixed_wing or accept <= 0:
-        return None
-    return FlyBy(accept, limits.tightest_turn_m, world)
-
-
 @dataclass(frozen=True)
 class LegPlanner:
     """Plans one leg at a time in `world` with the vehicle's turning radii; the `PlanLeg` mission.py calls.
 
     `extra_clearance_m` widens the clearance for the path (the buffer for
-    early waypoint switching, `corner_cut_m`); a leg whose ends lie within the widened
+    corner cutting, companion/planning/corner_cut.py); a leg whose ends lie within the widened
     clearance, or that cannot be planned with it, is planned with the
     fence's own clearance instead.
     """

@@ -31,13 +31,6 @@ Rules (why each matters is in the comments where it is applied):
   to home is unknown here), as is a mission with no position items.
 - Not planned: the flight home after NAV_RETURN_TO_LAUNCH (not a position
   item), and CONDITION_DISTANCE now counts to the next *inserted* waypoint.
-- Fixed wing (`lead` given, see companion/flyby.py): once any leg has
-  planned waypoints, every corner of the flight gets a lead point, a
-  MAV_CMD_NAV_WAYPOINT inserted immediately before the corner's waypoint
-  (planned or original), so the autopilot starts each turn where the turn's
-  arc starts. Original corners are led only where the item is a
-  NAV_WAYPOINT and no DO_JUMP lies between it and the next position item.
-  A mission with no planned waypoints gets no leads (it is left as it is).
 
 A leg that cannot be planned fails the whole plan with `MissionPlanError`
 naming the leg (from seq X to seq Y, original numbering) and the reason.
@@ -77,8 +70,6 @@ class LegFailure:
 
 
 PlanLeg = Callable[[np.ndarray, np.ndarray], "Sequence[Sequence[float]] | LegFailure"]
-# lead(prev, corner, next, original) -> the lead point before `corner`, or None (companion.planning.flyby.FlyBy.lead)
-Lead = Callable[[Point, Point, Point, bool], "Point | None"]
 
 
 @dataclass(frozen=True)
@@ -89,12 +80,11 @@ class Leg:
     to_seq: int
     polyline_m: tuple[Point, ...]  # start, intermediate points, goal
     planned: bool  # False: not sent to plan_leg (takeoff, zero length)
-    leads: tuple[Point, ...] = ()  # lead points inserted before this leg's corners (fixed wing), in order
 
     @property
     def inserted(self) -> int:
-        """Waypoints inserted into this leg: the planned ones and their lead points."""
-        return len(self.polyline_m) - 2 + len(self.leads)
+        """Waypoints inserted into this leg (planned, and a fixed wing's arcs at its ends)."""
+        return len(self.polyline_m) - 2
 
     @property
     def length_m(self) -> float:
@@ -114,10 +104,6 @@ class PlannedMission:
     @property
     def inserted_count(self) -> int:
         return sum(leg.inserted for leg in self.legs)
-
-    @property
-    def lead_count(self) -> int:
-        return sum(len(leg.leads) for leg in self.legs)
 
     @property
     def leg_count(self) -> int:
@@ -199,11 +185,8 @@ def _to_3d(p: tuple[float, ...], start: Point, goal: Point, pts: list, k: int, w
     return (p[0], p[1], start[2] + f * (goal[2] - start[2]))
 
 
-def plan_mission(
-    items: Sequence[MissionItem], home: GeoPoint, plan_leg: PlanLeg, lead: Lead | None = None
-) -> PlannedMission:
-    """Insert planned waypoints on every leg of `items` (seq 0 = home), and the lead points of a
-    fixed wing's corners when `lead` is given; see the module docstring."""
+def plan_mission(items: Sequence[MissionItem], home: GeoPoint, plan_leg: PlanLeg) -> PlannedMission:
+    """Insert planned waypoints on every leg of `items` (seq 0 = home); see the module docstring."""
     items = list(items)
     if not items:
         raise MissionPlanError("mission is empty (it needs seq 0 = home and position items)")
@@ -226,8 +209,6 @@ def plan_mission(
         inserts[i] = mid
         legs.append(Leg(prev_idx, i, (prev_pt, *mid, goal), planned))
         prev_idx, prev_pt = i, goal
-    if lead is not None and any(inserts.values()):
-        inserts, legs = _add_leads(items, ends, inserts, legs, lead)
 
     # Build the new list and the seq map.
     out: list[MissionItem] = []
@@ -262,47 +243,6 @@ def plan_mission(
         out[seq_map[i]] = replace(new, params=(float(seq_map[t]), *new.params[1:]))
         jump_legs.append(_jump_leg(items, ends, i, t, plan_leg))
     return PlannedMission(out, tuple(legs), seq_map, tuple(jump_legs))
-
-
-def _add_leads(
-    items: list[MissionItem],
-    ends: dict[int, Point],
-    inserts: dict[int, list[Point]],
-    legs: list[Leg],
-    lead: Lead,
-) -> tuple[dict[int, list[Point]], list[Leg]]:
-    """Every corner of the flight (home, then each leg's points in order) with its lead point before it."""
-    order = sorted(ends)
-    # (point, leg end index, index into inserts[i] or None for the end item itself)
-    flight: list[tuple[Point, int, int | None]] = [((0.0, 0.0, 0.0), 0, None)]
-    for i in order:
-        flight += [(p, i, k) for k, p in enumerate(inserts[i])] + [(ends[i], i, None)]
-    next_end = dict(zip(order, order[1:]))
-    before: dict[tuple[int, int | None], Point] = {}
-    for j in range(1, len(flight) - 1):
-        point, i, k = flight[j]
-        if k is None:
-            after = items[i + 1 : next_end.get(i, i + 1)]
-            if items[i].command != CMD_WAYPOINT or any(it.command == CMD_DO_JUMP for it in after):
-                continue
-        got = lead(flight[j - 1][0], point, flight[j + 1][0], k is None)
-        if got is not None:
-            before[(i, k)] = (float(got[0]), float(got[1]), float(got[2]))
-    new_inserts: dict[int, list[Point]] = {}
-    new_legs: list[Leg] = []
-    for leg in legs:
-        i = leg.to_seq
-        pts: list[Point] = []
-        leads: list[Point] = []
-        for k, p in [*enumerate(inserts[i]), (None, None)]:
-            if (i, k) in before:
-                pts.append(before[(i, k)])
-                leads.append(before[(i, k)])
-            if p is not None:
-                pts.append(p)
-        new_inserts[i] = pts
-        new_legs.append(replace(leg, leads=tuple(leads)))
-    return new_inserts, new_legs
 
 
 def _jump_leg(

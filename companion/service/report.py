@@ -44,7 +44,6 @@ class PlanSummary:
     original_length_m: float
     planned_length_m: float
     legs: int
-    leads: int = 0  # of the inserted waypoints, the fixed wing's lead points (companion/flyby.py)
 
     @property
     def length_change_pct(self) -> float:
@@ -59,9 +58,7 @@ def summarize(planned: PlannedMission, world: FenceWorld) -> PlanSummary:
     new = sum(leg.length_m for leg in planned.legs)
     broken = sum(1 for zone in world.zones if any(breaks(zone, a, b, world.clearance_m) for a, b in straight))
     positions = sum(1 for it in planned.items[1:] if it.is_position)
-    return PlanSummary(
-        positions, planned.inserted_count, broken, original, new, len(planned.legs), planned.lead_count
-    )
+    return PlanSummary(positions, planned.inserted_count, broken, original, new, len(planned.legs))
 
 
 # ---------------------------------------------------------------- the messages
@@ -72,9 +69,8 @@ def planned(summary: PlanSummary, uploaded: bool = True) -> Report:
     pct_text = f"{pct:+.1f}%" if abs(pct) < 10 else f"{pct:+.0f}%"
     text = f"{PREFIX}{summary.inserted} wp added, {summary.zones_avoided} zones avoided, {pct_text} length"
     what = "uploaded and verified" if uploaded else "planned (dry run, not uploaded)"
-    leads = f", {summary.leads} of them turn leads" if summary.leads else ""
     log = (
-        f"mission {what}: {summary.legs} legs, {summary.inserted} waypoints added{leads} "
+        f"mission {what}: {summary.legs} legs, {summary.inserted} waypoints added "
         f"({summary.position_items} position items now), {summary.zones_avoided} zones avoided, "
         f"length {summary.original_length_m:.0f} m -> {summary.planned_length_m:.0f} m ({pct:+.1f}%)"
     )

@@ -43,14 +43,9 @@ from companion.mavlink.mission import MissionError, MissionResult, MissionType, 
 from companion.mavlink.params import ParamConfig
 from companion.mavlink.signing import SigningConfig
 from companion.mavlink.telemetry import MissionCurrent
-from companion.planning.leg_planner import (
-    LegPlanner,
-    acceptance_radius_m,
-    corner_cut_m,
-    flyby_for,
-    vehicle_limits,
-)
-from companion.planning.limits import LimitsError, VehicleLimits
+from companion.planning.corner_cut import corner_buffer_m, with_turn_acceptance
+from companion.planning.leg_planner import LegPlanner, vehicle_limits
+from companion.planning.limits import LimitsError, VehicleKind, VehicleLimits
 from companion.planning.mission import MissionPlanError, PlannedMission, plan_mission
 from companion.service import report
 from companion.service.config import ServiceConfig
@@ -152,12 +147,15 @@ def plan_vehicle(snap: Snapshot, config: ServiceConfig, source: list[MissionItem
             circle_sagitta_m=config.planning.circle_sagitta_m,
         )
         limits = vehicle_limits(snap.autopilot, snap.params, config.limits)
-        # Every autopilot counts a waypoint reached its acceptance radius early and cuts the corner:
-        # the path keeps that much more clearance (a fixed wing's is large, a multirotor's a few cm).
-        cut = corner_cut_m(acceptance_radius_m(snap.params), limits.r1_m)
+        # Every autopilot rounds its corners inside the waypoints: the path keeps that much more
+        # clearance (companion/planning/corner_cut.py, fitted to flights on the real autopilots).
+        cut = corner_buffer_m(limits.kind, snap.params, limits.speed_ms)
         leg_planner = LegPlanner(world, limits.r1_m, limits.r2_m, config.planning.method, cut)
-        flyby = flyby_for(limits, snap.params, world)
-        planned = plan_mission(mission, snap.home, leg_planner, flyby.lead if flyby is not None else None)
+        planned = plan_mission(mission, snap.home, leg_planner)
+        if limits.kind is VehicleKind.ARDUPLANE:
+            # ArduPlane honours a waypoint's acceptance radius: the planned corners are turned late
+            # rather than early, outwards, away from the zone they go round (corner_cut.py).
+            planned = with_turn_acceptance(planned, snap.home, limits.tightest_turn_m)
     except FenceError as exc:
         raise PlanRefused(f"fence: {exc}") from exc
     except LimitsError as exc:
@@ -307,7 +305,9 @@ class Service:
             " (our own upload: replanning the operator's mission)" if ours else "",
         )
         try:
-            planned = plan_vehicle(snap, self.config, source)
+            # In a worker thread: the link keeps reading (a serial or TCP buffer must not fill
+            # while the planner runs) and the service stays responsive to signals.
+            planned = await asyncio.to_thread(plan_vehicle, snap, self.config, source)
         except PlanRefused as exc:
             return self._finish(
                 conn, PassResult(PassStatus.REFUSED, report.refused(str(exc)), timings_s=timings)

@@ -1,0 +1,82 @@
+"""How close a flown track came to the fence: the figure a flight is judged by.
+
+Distances are horizontal, in metres, signed: positive outside an exclusion
+zone, negative inside it. An inclusion zone counts the track points outside
+it and its closest approach to its own boundary from inside.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from companion.geo.fence_world import FenceWorld
+
+
+@dataclass(frozen=True)
+class ZoneApproach:
+    """The track's closest approach to one zone."""
+
+    index: int  # in FenceWorld.zones
+    kind: str  # "polygon" or "circle"
+    inclusion: bool
+    closest_m: float  # signed: < 0 is inside an exclusion zone or outside an inclusion zone
+    where_enu: tuple[float, float]  # the track point of the closest approach
+
+
+@dataclass(frozen=True)
+class TrackClearance:
+    zones: tuple[ZoneApproach, ...]
+    outside_inclusion: int  # track points outside an inclusion zone
+
+    @property
+    def least_exclusion_m(self) -> float:
+        """The closest approach to any exclusion zone (inf without one)."""
+        return min((z.closest_m for z in self.zones if not z.inclusion), default=float("inf"))
+
+    def describe(self) -> str:
+        parts = [
+            f"zone {z.index} ({z.kind}{', inclusion' if z.inclusion else ''}): {z.closest_m:.1f} m"
+            for z in self.zones
+        ]
+        return "; ".join(parts) + f"; {self.outside_inclusion} points outside the inclusion fence"
+
+
+def polygon_signed_distances(vertices: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Distance of every point to the polygon's boundary, negative inside (vectorised over points and edges)."""
+    v = np.asarray(vertices, dtype=float)
+    p = np.asarray(points, dtype=float)[:, None, :2]
+    a, b = v, np.roll(v, -1, axis=0)
+    ab = b - a
+    t = np.clip(((p - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-12), 0.0, 1.0)
+    dist = np.linalg.norm(p - (a + t[..., None] * ab), axis=-1).min(axis=1)
+    x, y = p[:, 0, 0:1], p[:, 0, 1:2]
+    crosses = (a[:, 1] > y) != (b[:, 1] > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_at = a[:, 0] + (y - a[:, 1]) * ab[:, 0] / ab[:, 1]
+    inside = (crosses & (x < x_at)).sum(axis=1) % 2 == 1
+    return np.where(inside, -dist, dist)
+
+
+def track_clearance(world: FenceWorld, track_enu: np.ndarray) -> TrackClearance:
+    """Closest approach of `track_enu` (N x 2 or N x 3, east/north metres) to every zone of `world`."""
+    pts = np.asarray(track_enu, dtype=float)[:, :2]
+    zones: list[ZoneApproach] = []
+    outside = 0
+    if not len(pts):
+        return TrackClearance((), 0)
+    for i, zone in enumerate(world.zones):
+        if zone.kind == "circle":
+            (cx, cy), radius = zone.circle
+            d = np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - radius
+        else:
+            d = polygon_signed_distances(np.asarray(zone.vertices_m), pts)
+        if zone.inclusion:
+            d = -d  # distance to the boundary from inside
+            outside += int((d < 0).sum())
+        k = int(np.argmin(d))
+        zones.append(
+            ZoneApproach(i, zone.kind, zone.inclusion, float(d[k]), (float(pts[k, 0]), float(pts[k, 1])))
+        )
+    return TrackClearance(tuple(zones), outside)
