@@ -60,12 +60,14 @@ class GroundStation:
             )
 
     def _wait_first_heartbeat(self, timeout_s: float) -> bool:
-        if not self._heartbeat_s:
-            return self.link.wait_heartbeat(timeout=timeout_s) is not None
+        """Wait for the autopilot's HEARTBEAT and keep it as `self.heartbeat` (autopilot, vehicle type)."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             self._send_heartbeat_when_due()
-            if self.link.wait_heartbeat(timeout=min(self._heartbeat_s, 0.5)) is not None:
+            wait = min(self._heartbeat_s, 0.5) if self._heartbeat_s else deadline - time.monotonic()
+            got = self.link.wait_heartbeat(timeout=max(wait, 0.01))
+            if got is not None:
+                self.heartbeat = got
                 return True
         return False
 
