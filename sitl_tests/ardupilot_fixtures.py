@@ -18,31 +18,18 @@ from companion.geo.geodesy import to_enu
 from companion.geo.track import TrackClearance, track_clearance
 from companion.sitl import survey
 from companion.sitl.ardupilot import ArduPilotSitl, missing_reason
-from companion.sitl.flight import Flight
+from companion.sitl.flight import Flight, flight_params
 
 SPEEDUP = {"copter": 20.0, "plane": 10.0}
 MARGIN_M = {"copter": 5.0, "plane": 8.0}
 PROFILE = {"copter": survey.COPTER, "plane": survey.PLANE}
 
 
-def sitl_params(vehicle: str) -> dict[str, float]:
-    """The test vehicle's parameters on top of ArduPilot's defaults file.
-
-    The fence is the uploaded polygons and circles (FENCE_TYPE 4: no circle
-    round home, no altitude fence), enabled with the report-only action so
-    that the flight is judged by its track, not stopped by a breach.
-    """
-    params = {"FENCE_ENABLE": 1, "FENCE_TYPE": 4, "FENCE_ACTION": 0, "FENCE_MARGIN": MARGIN_M[vehicle]}
-    if vehicle == "copter":
-        params["AUTO_OPTIONS"] = 3  # arm in AUTO and take off without an RC throttle
-    return params
-
-
 def start_sitl(vehicle: str, **overrides: float) -> ArduPilotSitl:
     reason = missing_reason(vehicle)
     if reason:
         pytest.skip(reason)
-    params = {**sitl_params(vehicle), **overrides}
+    params = {**flight_params(vehicle, MARGIN_M[vehicle]), **overrides}
     return ArduPilotSitl(
         vehicle,
         speedup=SPEEDUP[vehicle],

@@ -191,3 +191,20 @@ async def test_signing_key_file_talks_to_a_signing_vehicle(tmp_path, capsys):
         assert "FENCE_MARGIN" in json.loads(capsys.readouterr().out)["params"]
     finally:
         await sim.stop()
+
+
+def test_demo_takes_its_folder_profile_and_sitl_and_refuses_missing_binaries(tmp_path, capsys):
+    from companion.cli import main
+
+    args = parse_args(
+        ["demo", "--out", str(tmp_path), "--profile", "plane", "--sitl", str(tmp_path / "none")]
+    )
+    assert args.out == tmp_path and args.profile == "plane" and args.sitl == tmp_path / "none"
+    assert parse_args(["demo"]).sitl is None
+    code = main(["demo", "--out", str(tmp_path), "--sitl", str(tmp_path / "none")])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "GEOPLAN_ARDUPILOT_SITL" in err and str(tmp_path / "none") in err
+    import os
+
+    assert os.environ.get("GEOPLAN_ARDUPILOT_SITL") != str(tmp_path / "none")  # the process is left as it was

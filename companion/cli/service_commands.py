@@ -78,10 +78,27 @@ def register_service_commands(sub: argparse._SubParsersAction) -> None:
         help="simulated vehicle + service + flight, picture and .plan into DIR",
         description="Start the simulated vehicle with the bundled fence and survey mission, run "
         "one pass of the service against it over loopback, fly the result in simulated "
-        "time and write geoplan-demo.png and planned.plan into DIR.",
+        "time and write geoplan-demo.png and planned.plan into DIR. With --sitl, ArduPilot's own "
+        "SITL flies it instead of the simulated vehicle.",
         epilog=EXIT_CODES,
         formatter_class=HelpFormatter,
     )
+    p.add_argument("--out", type=Path, default=Path("."), metavar="DIR", help="output folder (default: .)")
+    p.add_argument(
+        "--profile",
+        choices=("copter", "plane", "plane-legacy"),
+        default="copter",
+        help="airframe (default copter; plane-legacy: the simulated vehicle only)",
+    )
+    p.add_argument(
+        "--sitl",
+        type=Path,
+        metavar="DIR",
+        default=None,
+        help="fly real ArduPilot SITL from DIR (arducopter or arduplane and copter.parm or plane.parm, "
+        "e.g. an ArduPilot build/sitl/bin with the .parm files beside); about a minute at speedup 10-20",
+    )
+    p.set_defaults(handler=run_demo_command)
 
 
 async def run_service(args: argparse.Namespace) -> int:
@@ -123,4 +140,4 @@ async def run_demo_command(args: argparse.Namespace) -> int:
     from companion.service.demo import main_demo
 
     _logging("WARNING")
-    return await main_demo(args.out, args.profile)
+    return await main_demo(args.out, args.profile, args.sitl)

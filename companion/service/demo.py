@@ -14,6 +14,7 @@ from __future__ import annotations
 import logging
 import math
 import socket
+import sys
 import time
 from dataclasses import dataclass, replace
 from importlib import resources
@@ -44,6 +45,7 @@ class DemoResult:
     track_min_zone_distance_m: float  # least distance of the flown track to an exclusion zone (< 0: entered)
     track_outside_inclusion: int  # track points outside the inclusion fence
     flown_s: float  # simulated flight time
+    vehicle: str = "simulated ArduPilot vehicle"  # what flew it
 
 
 def bundled_plan() -> Plan:
@@ -176,7 +178,7 @@ def describe(demo: DemoResult, elapsed_s: float) -> list[str]:
     """What the demo did, for the terminal."""
     r = demo.result
     lines = [
-        f"demo: simulated ArduPilot vehicle with the bundled fence and survey mission ({DEMO_PLAN})",
+        f"demo: {demo.vehicle} with the bundled fence and survey mission ({DEMO_PLAN})",
         f"demo: service pass: {r.status.value}: {r.report.log}",
     ]
     if r.timings_s:
@@ -206,9 +208,21 @@ def describe(demo: DemoResult, elapsed_s: float) -> list[str]:
     return lines
 
 
-async def main_demo(out_dir: str | Path, profile: str) -> int:
+async def main_demo(out_dir: str | Path, profile: str, sitl_dir: str | Path | None = None) -> int:
     t0 = time.perf_counter()
-    demo = await run_demo(out_dir, profile)
+    if sitl_dir is not None:
+        from companion.service.demo_sitl import SitlUnavailable, run_demo_sitl
+
+        if profile not in ("copter", "plane"):
+            print(f"demo: --sitl flies copter or plane, not {profile}", file=sys.stderr)
+            return 2
+        try:
+            demo = await run_demo_sitl(out_dir, profile, sitl_dir)
+        except SitlUnavailable as exc:
+            print(f"demo: {exc}", file=sys.stderr)
+            return 2
+    else:
+        demo = await run_demo(out_dir, profile)
     for line in describe(demo, time.perf_counter() - t0):
         print(line, flush=True)
     return demo.result.status.exit_code

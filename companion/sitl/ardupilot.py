@@ -32,21 +32,26 @@ _DEFAULT_DIR = _REPO.parent / "shared" / "ardupilot-sitl"
 VEHICLES = {"copter": ("arducopter", "copter.parm", "+"), "plane": ("arduplane", "plane.parm", "plane")}
 
 
-def sitl_dir() -> Path | None:
-    """Where the binaries are, or None (the reason is `missing_reason()`)."""
+def _wanted_dir(directory: Path | None = None) -> Path:
     text = os.environ.get(ENV_VAR)
-    path = Path(text).expanduser() if text else _DEFAULT_DIR
+    if directory is not None:
+        return Path(directory).expanduser()
+    return Path(text).expanduser() if text else _DEFAULT_DIR
+
+
+def sitl_dir(directory: Path | None = None) -> Path | None:
+    """Where the binaries are (`directory`, else $GEOPLAN_ARDUPILOT_SITL, else ../shared), or None."""
+    path = _wanted_dir(directory)
     return path if path.is_dir() else None
 
 
-def missing_reason(vehicle: str) -> str | None:
+def missing_reason(vehicle: str, directory: Path | None = None) -> str | None:
     """Why `vehicle` cannot run here, or None when it can."""
-    path = sitl_dir()
+    path = sitl_dir(directory)
     if path is None:
-        where = os.environ.get(ENV_VAR) or str(_DEFAULT_DIR)
         return (
-            f"no ArduPilot SITL binaries: {where} is not a directory (set {ENV_VAR} to a folder "
-            f"holding arducopter, arduplane, copter.parm and plane.parm)"
+            f"no ArduPilot SITL binaries: {_wanted_dir(directory)} is not a directory (set {ENV_VAR}, "
+            f"or give a folder holding arducopter, arduplane, copter.parm and plane.parm)"
         )
     binary, parm, _ = VEHICLES[vehicle]
     for name in (binary, parm):
@@ -92,6 +97,7 @@ class ArduPilotSitl:
     speedup: float = 10.0
     home: tuple[float, float, float, float] = (47.397742, 8.545594, 488.0, 0.0)
     params: dict[str, float] = field(default_factory=dict)
+    binaries: Path | None = None  # the folder of the binaries; None: sitl_dir()'s search
     instance: int = -1
     workdir: Path | None = None
     process: subprocess.Popen | None = None
@@ -116,10 +122,10 @@ class ArduPilotSitl:
 
     def start(self, wait_ekf: bool = True, timeout_s: float = 120.0) -> ArduPilotSitl:
         """Start the process, connect the ground station to SERIAL0, wait for the EKF (wall seconds)."""
-        reason = missing_reason(self.vehicle)
+        reason = missing_reason(self.vehicle, self.binaries)
         if reason:
             raise RuntimeError(reason)
-        path = sitl_dir()
+        path = sitl_dir(self.binaries)
         assert path is not None  # missing_reason said it exists
         binary, parm, model = VEHICLES[self.vehicle]
         self.workdir = Path(tempfile.mkdtemp(prefix=f"geoplan-sitl-{self.vehicle}-"))

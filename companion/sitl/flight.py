@@ -24,6 +24,20 @@ ARMED = M.MAV_MODE_FLAG_SAFETY_ARMED
 KINDS = ("GLOBAL_POSITION_INT", "MISSION_CURRENT", "MISSION_ITEM_REACHED", "STATUSTEXT", "HEARTBEAT")
 
 
+def flight_params(vehicle: str, margin_m: float) -> dict[str, float]:
+    """Parameters a SITL vehicle flies a fenced mission with, on top of ArduPilot's defaults file.
+
+    The fence is the uploaded polygons and circles (FENCE_TYPE 4: no circle
+    round home, no altitude fence), enabled with the report-only action so
+    that the flight is judged by its track, not stopped by a breach; a copter
+    arms in AUTO and takes off without an RC throttle (AUTO_OPTIONS 3).
+    """
+    params = {"FENCE_ENABLE": 1.0, "FENCE_TYPE": 4.0, "FENCE_ACTION": 0.0, "FENCE_MARGIN": margin_m}
+    if vehicle == "copter":
+        params["AUTO_OPTIONS"] = 3.0
+    return params
+
+
 @dataclass
 class Flight:
     """What one flight recorded; `track` rows are (t_s, lat_deg, lon_deg, rel_alt_m, vn_ms, ve_ms)."""
