@@ -11,6 +11,7 @@ import json
 import logging
 import signal
 import sys
+import time
 from pathlib import Path
 
 from companion.cli.options import EXIT_CODES, HelpFormatter, add_json, add_vehicle_options
@@ -137,7 +138,24 @@ async def run_plan_once(args: argparse.Namespace) -> int:
 
 
 async def run_demo_command(args: argparse.Namespace) -> int:
-    from companion.service.demo import main_demo
+    """The simulated vehicle's demo, or with --sitl the same flown by real ArduPilot SITL."""
+    from companion.service.demo import describe, run_demo
 
     _logging("WARNING")
-    return await main_demo(args.out, args.profile, args.sitl)
+    t0 = time.perf_counter()
+    if args.sitl is not None:
+        from companion.service.demo_sitl import SitlUnavailable, run_demo_sitl
+
+        if args.profile not in ("copter", "plane"):
+            print(f"demo: --sitl flies copter or plane, not {args.profile}", file=sys.stderr)
+            return 2
+        try:
+            demo = await run_demo_sitl(args.out, args.profile, args.sitl)
+        except SitlUnavailable as exc:
+            print(f"demo: {exc}", file=sys.stderr)
+            return 2
+    else:
+        demo = await run_demo(args.out, args.profile)
+    for line in describe(demo, time.perf_counter() - t0):
+        print(line, flush=True)
+    return demo.result.status.exit_code

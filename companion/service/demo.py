@@ -14,8 +14,6 @@ from __future__ import annotations
 import logging
 import math
 import socket
-import sys
-import time
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
@@ -206,23 +204,3 @@ def describe(demo: DemoResult, elapsed_s: float) -> list[str]:
         lines.append(f"demo: picture written to {demo.picture_path}")
     lines.append(f"demo: done in {elapsed_s:.1f} s")
     return lines
-
-
-async def main_demo(out_dir: str | Path, profile: str, sitl_dir: str | Path | None = None) -> int:
-    t0 = time.perf_counter()
-    if sitl_dir is not None:
-        from companion.service.demo_sitl import SitlUnavailable, run_demo_sitl
-
-        if profile not in ("copter", "plane"):
-            print(f"demo: --sitl flies copter or plane, not {profile}", file=sys.stderr)
-            return 2
-        try:
-            demo = await run_demo_sitl(out_dir, profile, sitl_dir)
-        except SitlUnavailable as exc:
-            print(f"demo: {exc}", file=sys.stderr)
-            return 2
-    else:
-        demo = await run_demo(out_dir, profile)
-    for line in describe(demo, time.perf_counter() - t0):
-        print(line, flush=True)
-    return demo.result.status.exit_code
