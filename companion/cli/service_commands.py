@@ -31,6 +31,7 @@ PLAN_ONCE_EXIT_CODES = """exit status:
        also a usage error (unknown option, missing argument)
   3    the upload failed and the original mission was restored and verified
   4    the upload failed and the vehicle's mission is unknown
+  5    deferred: the vehicle is flying ([inflight] policy "defer"; nothing uploaded)
   130  interrupted (Ctrl-C)"""
 
 RUN_EXIT_CODES = """exit status:

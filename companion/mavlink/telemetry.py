@@ -1,7 +1,12 @@
-"""Telemetry: position, home, mission current (with plan ids), STATUSTEXT in and out."""
+"""Telemetry: position, home, mission current (with plan ids), STATUSTEXT in and out.
+
+The latest HEARTBEAT and EXTENDED_SYS_STATE of the autopilot are kept too
+(`Telemetry.latest`), for `companion.service.flight_state`.
+"""
 
 from __future__ import annotations
 
+import time
 from collections.abc import AsyncIterator
 from dataclasses import dataclass
 from enum import Enum
@@ -109,6 +114,7 @@ class Telemetry:
         self.autopilot = autopilot
         self._is_ours = from_system(autopilot.system_id, autopilot.component_id)
         self.latest: dict[str, Message] = {}
+        self.received_at: dict[str, float] = {}  # time.monotonic() of each latest message
         self._remove = link.add_listener(self._on_message)
         self._statustext_id = 0
 
@@ -117,8 +123,11 @@ class Telemetry:
             "GLOBAL_POSITION_INT",
             "HOME_POSITION",
             "MISSION_CURRENT",
+            "HEARTBEAT",
+            "EXTENDED_SYS_STATE",
         ):
             self.latest[msg.get_type()] = msg
+            self.received_at[msg.get_type()] = time.monotonic()
 
     def close(self) -> None:
         self._remove()
@@ -168,6 +177,11 @@ class Telemetry:
     async def mission_current(self, timeout_s: float = 3.0, fresh: bool = False) -> MissionCurrent:
         msg = await self._get("MISSION_CURRENT", mavlink.MAVLINK_MSG_ID_MISSION_CURRENT, timeout_s, fresh)
         return MissionCurrent.from_msg(msg)
+
+    def age_s(self, msg_type: str) -> float:
+        """Seconds since the latest `msg_type` arrived (inf: never)."""
+        at = self.received_at.get(msg_type)
+        return time.monotonic() - at if at is not None else float("inf")
 
     async def statustexts(self) -> AsyncIterator[StatusText]:
         """Every STATUSTEXT the vehicle sends from now on, chunks joined."""

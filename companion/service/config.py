@@ -18,6 +18,9 @@ every field is in docs/deploy.md.
 
     [backup]
     dir = "/var/lib/geoplan/backups"
+
+    [inflight]
+    policy = "defer"              # or "refuse"
 """
 
 from __future__ import annotations
@@ -75,6 +78,13 @@ class WatchConfig:
 
 
 @dataclass(frozen=True)
+class InflightConfig:
+    """What a change while the vehicle flies does (companion.service.inflight, docs/deploy.md "In flight")."""
+
+    policy: str = "defer"  # "defer": replan once disarmed or landed; "refuse": never while armed
+
+
+@dataclass(frozen=True)
 class BackupConfig:
     dir: str = "geoplan-backups"  # relative paths are relative to the working directory
     keep: int = 50  # newest backups kept; 0 = keep all
@@ -90,6 +100,7 @@ class ServiceConfig:
     upload: UploadConfig = field(default_factory=UploadConfig)
     watch: WatchConfig = field(default_factory=WatchConfig)
     backup: BackupConfig = field(default_factory=BackupConfig)
+    inflight: InflightConfig = field(default_factory=InflightConfig)
     log_level: str = "INFO"
 
     def signing_key(self) -> bytes | None:
@@ -112,6 +123,7 @@ _SECTIONS: dict[str, type] = {
     "upload": UploadConfig,
     "watch": WatchConfig,
     "backup": BackupConfig,
+    "inflight": InflightConfig,
 }
 
 
@@ -214,6 +226,8 @@ def validate(cfg: ServiceConfig) -> None:
         raise ConfigError("watch.full_check_every: must be >= 1")
     if cfg.backup.keep < 0:
         raise ConfigError("backup.keep: must be >= 0")
+    if cfg.inflight.policy not in ("defer", "refuse"):
+        raise ConfigError(f'inflight.policy: {cfg.inflight.policy!r} is not "defer" or "refuse"')
     if cfg.log_level not in ("DEBUG", "INFO", "WARNING", "ERROR"):
         raise ConfigError(f"log_level: {cfg.log_level!r} is not DEBUG, INFO, WARNING or ERROR")
 

@@ -7,8 +7,12 @@ One pass (`Service.one_pass`):
    every leg through `leg_planner.plan_leg`, `mission.plan_mission` splices
    the waypoints in (and, for a fixed wing, a lead point before every corner:
    `flyby`); bad input is refused here, before anything is sent;
-3. back up, upload, read back, retry, restore (`upload.upload_verified`);
-4. tell the ground station (STATUSTEXT) and the log (`report`).
+3. just before uploading, the flight state is read again and the `[inflight]`
+   policy may hold the upload back (`inflight.decide`: deferred until the
+   vehicle is disarmed or landed, refused while armed, never while inside a
+   zone);
+4. back up, upload, read back, retry, restore (`upload.upload_verified`);
+5. tell the ground station (STATUSTEXT) and the log (`report`).
 
 Then `run` watches: MISSION_CURRENT's mission and fence ids where the
 autopilot sends them, a count check (and a full download every
@@ -47,8 +51,10 @@ from companion.planning.corner_cut import corner_buffer_m, with_turn_acceptance
 from companion.planning.leg_planner import LegPlanner, vehicle_limits
 from companion.planning.limits import LimitsError, VehicleKind, VehicleLimits
 from companion.planning.mission import MissionPlanError, PlannedMission, plan_mission
-from companion.service import report
+from companion.service import inflight, report
 from companion.service.config import ServiceConfig
+from companion.service.flight_state import read_flight_state
+from companion.service.inflight import Verdict
 from companion.transfer.compare import plans_equal
 from companion.transfer.vehicle_form import for_vehicle, from_vehicle
 from companion.transfer.verified import UploadOutcome, UploadStatus, upload_verified
@@ -64,6 +70,7 @@ class PassStatus(Enum):
     RESTORED = "restored"  # upload not verified, original back and verified
     FAILED = "failed"  # neither verified: the vehicle's mission is unknown
     LINK_ERROR = "link_error"  # the vehicle could not be read: nothing uploaded
+    DEFERRED = "deferred"  # in flight (inflight.policy "defer"): nothing uploaded, replanned once landed
 
     @property
     def exit_code(self) -> int:
@@ -75,6 +82,7 @@ class PassStatus(Enum):
             PassStatus.RESTORED: 3,
             PassStatus.FAILED: 4,
             PassStatus.LINK_ERROR: 1,
+            PassStatus.DEFERRED: 5,
         }[self]
 
 
@@ -257,6 +265,7 @@ class _Memory:
     fence_id: int = 0
     counts: tuple[int, int] | None = None  # (mission, fence) counts as last read
     polls: int = 0
+    deferred: str | None = None  # why a replan waits for the vehicle to land or disarm
 
 
 class Service:
@@ -272,13 +281,19 @@ class Service:
     # ---- one pass ----
 
     async def one_pass(
-        self, conn: Connection, *, dry_run: bool = False, out_plan: str | Path | None = None
+        self,
+        conn: Connection,
+        *,
+        dry_run: bool = False,
+        out_plan: str | Path | None = None,
+        why: str = "",
     ) -> PassResult:
         """Read, plan, upload verified, report. Never raises for MAVLink, planning or file errors."""
         t0 = time.perf_counter()
         timings: dict[str, float] = {}
         try:
             snap = await read_vehicle(conn)
+            log.info("flight state: %s", (await read_flight_state(conn)).describe())
         except LinkError as exc:
             return self._finish(
                 conn, PassResult(PassStatus.LINK_ERROR, report.link_error(f"reading the vehicle: {exc}"))
@@ -380,6 +395,9 @@ class Service:
                     timings_s=timings,
                 ),
             )
+        held = await self._inflight_gate(conn, snap, planned, why or self.memory.deferred or "", timings)
+        if held is not None:
+            return held
         t1 = time.perf_counter()
         try:
             outcome = await upload_verified(
@@ -418,6 +436,24 @@ class Service:
         mem.counts = (len(stored) if stored else len(items), len(snap.fence))
         return self._finish(conn, PassResult(status, rep, planned, outcome, plan_path, timings))
 
+    async def _inflight_gate(
+        self, conn: Connection, snap: Snapshot, planned: Planned, why: str, timings: dict[str, float]
+    ) -> PassResult | None:
+        """Re-read the flight state just before uploading; a result (nothing uploaded) when the
+        `[inflight]` policy holds the upload back (companion.service.inflight)."""
+        try:
+            state = await read_flight_state(conn)
+        except LinkError as exc:
+            return PassResult(PassStatus.LINK_ERROR, report.link_error(f"flight state: {exc}"), planned)
+        d = inflight.decide(state, self.config.inflight.policy, planned.world, snap.home, why)
+        if d.verdict is Verdict.DEFER:
+            self.memory.deferred = why or "mission or fence changed"
+        if d.report is None:
+            return None
+        timings["total"] = sum(timings.values())
+        status = PassStatus.DEFERRED if d.verdict is Verdict.DEFER else PassStatus.REFUSED
+        return self._finish(conn, PassResult(status, d.report, planned, timings_s=timings))
+
     def _finish(self, conn: Connection, result: PassResult) -> PassResult:
         rep = result.report
         level = {report.INFO: logging.INFO, report.NOTICE: logging.INFO, report.WARNING: logging.WARNING}.get(
@@ -427,6 +463,8 @@ class Service:
         if "total" in result.timings_s:
             timing = " [" + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in result.timings_s.items()) + "]"
         log.log(level, "%s%s", rep.log, timing)
+        if result.status not in (PassStatus.DEFERRED, PassStatus.LINK_ERROR):
+            self.memory.deferred = None  # the change is dealt with (or refused): nothing waits
         try:
             conn.telemetry.send_statustext(rep.text, rep.severity)
         except Exception as exc:  # reporting must not fail the pass
@@ -494,7 +532,12 @@ class Service:
             why = await self.changed(conn)
             if why:
                 log.info("%s from the ground station: replanning", why)
-                await self.one_pass(conn)
+                await self.one_pass(conn, why=why)
+            elif self.memory.deferred is not None:
+                state = await read_flight_state(conn)
+                if not inflight.holds(state, self.config.inflight.policy):
+                    log.info(inflight.resumed(state))
+                    await self.one_pass(conn, why=self.memory.deferred)
 
     async def run(self, stop: asyncio.Event | None = None) -> None:
         """Connect, plan, watch and replan until `stop` is set; reconnect with backoff on any link error."""
