@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from planner.cli_help import HelpFormatter, package_version
+from planner.errors import PlannerError
 from planner.planning import methods, plan
 from planner.result import PlanResult
 from planner.scene import Scene, SceneError
@@ -157,3 +158,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SceneError as exc:
         print(f"planner: invalid scene: {exc}", file=sys.stderr)
         return 2
+    except PlannerError as exc:
+        print(f"planner: {exc}", file=sys.stderr)
+        return 2
+    except (MemoryError, ValueError, OverflowError, FloatingPointError, RecursionError) as exc:
+        # A valid scene a method cannot take (e.g. a grid baseline over bounds of +-1e9 m): the
+        # plan failed, said in one line rather than a traceback.
+        method = getattr(args, "method", None)
+        who = f"method {method!r}" if method else "the command"
+        print(f"planner: {who} failed on this scene: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1

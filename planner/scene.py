@@ -2,7 +2,18 @@
 
 `Scene.from_dict` / `Scene.load` validate the whole scene format
 (``shared/scene-format.md``) and raise one `SceneError` naming the item and
-the rule; nothing is planned from an invalid scene.
+the rule; nothing is planned from an invalid scene. Beyond the format's rules, hostile input:
+
+- the file must be UTF-8 (no byte-order mark, no UTF-16/32) JSON nested no deeper than Python's
+  recursion limit; the top level, ``bounds``, ``vehicle`` and each obstacle take only their
+  known keys (an unknown key is refused, named); ``format`` and ``dim`` are JSON integers;
+- every number is finite and within +-`MAX_ABS` (1e9): NaN, Infinity, 1e400 and 5000-digit
+  integers are refused where they stand, item named, and nothing fcl or numpy cannot take
+  reaches the planner;
+- a start or goal exactly at the clearance from an obstacle is refused (as `planner plan`
+  refuses it);
+- obstacles may lie anywhere within +-1e9, also far outside the bounds: the path never leaves
+  the bounds, so such an obstacle is harmless, kept (its index stays the file's) and never hit.
 
 >>> scene = Scene.from_dict({"format": 1, "name": "demo", "dim": 2,
 ...     "bounds": {"min": [0, 0], "max": [10, 10]}, "start": [1, 1], "goal": [9, 9],
@@ -15,7 +26,6 @@ Circle(center=(5.0, 5.0), radius=2.0)
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,6 +52,15 @@ from planner.shapes import (
 
 FORMAT_VERSION = 1
 _OPTIONAL_OBSTACLE_KEYS = {"id", "label", "name"}
+_SCENE_KEYS = {"format", "name", "dim", "bounds", "start", "goal", "vehicle", "obstacles"}
+#: The largest magnitude any number of a scene may have (metres, degrees): far past any real
+#: scene, and small enough that fcl and numpy compute distances and spans without overflow.
+MAX_ABS = 1e9
+#: A start or goal must lie more than clearance + this x the scene's span from every obstacle:
+#: a point exactly at the clearance is refused, as `planner plan`'s collision check refuses it,
+#: so `check` and `plan` agree on it (the slack absorbs rounding between the two distance codes).
+CLEARANCE_SLACK = 1e-12
+_MAX_DIGITS = 30  # an integer literal longer than this is refused before Python converts it
 
 
 class SceneError(PlannerError):
@@ -97,11 +116,13 @@ class Scene:
     def load(cls, path: str | Path) -> Scene:
         path = Path(path)
         try:
-            data = json.loads(path.read_text())
+            raw = path.read_bytes()
         except OSError as exc:
             raise SceneError(f"{path}: cannot read: {exc.strerror or exc}") from exc
-        except json.JSONDecodeError as exc:
-            raise SceneError(f"{path}: not JSON: {exc}") from exc
+        try:
+            data = parse_json(raw)
+        except SceneError as exc:
+            raise SceneError(f"{path}: {exc}") from exc
         try:
             return cls.from_dict(data)
         except SceneError as exc:
@@ -127,12 +148,68 @@ class Scene:
 # ---------------------------------------------------------------- validation
 
 
+class _LongInt(int):
+    """An integer literal too long to convert (Python's limit is 4300 digits): kept as 10**31 so
+    that the range rule refuses it where it is used, the item named, and its length remembered."""
+
+    digits: int
+
+
+def _constant(name: str) -> float:
+    return float(name.replace("Infinity", "inf"))  # NaN, Infinity: refused where used, item named
+
+
+def _checked_int(text: str) -> int:
+    if len(text) <= _MAX_DIGITS:
+        return int(text)
+    big = _LongInt(10**31)
+    big.digits = len(text.lstrip("-"))
+    return big
+
+
+def parse_json(raw: bytes | str) -> Any:
+    """The JSON value of a scene file's bytes: UTF-8 text only (no BOM, no UTF-16), no nesting
+    past Python's recursion limit, else `SceneError`. NaN, Infinity, 1e400 (inf) and integers of
+    more than 30 digits parse, to be refused by the range rule where they are used, so that
+    the message names the item."""
+    if isinstance(raw, bytes):
+        if raw.startswith((b"\xef\xbb\xbf", b"\xff\xfe", b"\xfe\xff")) or b"\x00" in raw[:4]:
+            raise SceneError("not UTF-8: the file starts with a byte-order mark or UTF-16/32 bytes")
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise SceneError(f"not UTF-8: byte {exc.start}: {exc.reason}") from None
+    else:
+        text = raw
+    try:
+        return json.loads(text, parse_constant=_constant, parse_int=_checked_int)
+    except RecursionError:
+        raise SceneError("not JSON: nested too deeply") from None
+    except json.JSONDecodeError as exc:
+        raise SceneError(f"not JSON: {exc}") from None
+    except ValueError as exc:  # e.g. Python's integer conversion limit
+        raise SceneError(f"not JSON: {exc}") from None
+
+
 def _number(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise SceneError(f"{where}: must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise SceneError(f"{where}: must be finite, got {value!r}")
+    if type(value) is not float and (isinstance(value, bool) or not isinstance(value, (int, float))):
+        raise SceneError(f"{where}: must be a number, got {_short(value)}")
+    if not (-MAX_ABS <= value <= MAX_ABS):  # NaN fails this too
+        raise SceneError(f"{where}: must be finite and within +-{MAX_ABS:g}, got {_short(value)}")
     return float(value)
+
+
+def _short(value: Any) -> str:
+    """repr of a value, cut short (a hostile file's value may be huge)."""
+    if isinstance(value, _LongInt):
+        return f"an integer of {value.digits} digits"
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**30:
+        return "an integer of more than 30 digits"
+    try:
+        text = repr(value)
+    except (RecursionError, ValueError):
+        return f"a {type(value).__name__}"
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _positive(value: Any, where: str) -> float:
@@ -151,7 +228,7 @@ def _non_negative(value: Any, where: str) -> float:
 
 def _vector(value: Any, n: int, where: str) -> tuple[float, ...]:
     if not isinstance(value, (list, tuple)) or len(value) != n:
-        raise SceneError(f"{where}: must be a list of {n} numbers, got {value!r}")
+        raise SceneError(f"{where}: must be a list of {n} numbers, got {_short(value)}")
     return tuple(_number(v, f"{where}[{i}]") for i, v in enumerate(value))
 
 
@@ -179,15 +256,20 @@ class _SceneReader:
         return self.data[key]
 
     def read(self) -> Scene:
+        unknown = set(self.data) - _SCENE_KEYS
+        if unknown:
+            raise SceneError(
+                f"scene: unknown field(s) {sorted(map(str, unknown))}; known: {sorted(_SCENE_KEYS)}"
+            )
         fmt = self.field("format")
-        if fmt != FORMAT_VERSION:
-            raise SceneError(f"format: must be {FORMAT_VERSION}, got {fmt!r}")
+        if type(fmt) is not int or fmt != FORMAT_VERSION:
+            raise SceneError(f"format: must be the integer {FORMAT_VERSION}, got {_short(fmt)}")
         dim = self.field("dim")
-        if dim not in (2, 3) or isinstance(dim, bool):
-            raise SceneError(f"dim: must be 2 or 3, got {dim!r}")
+        if type(dim) is not int or dim not in (2, 3):
+            raise SceneError(f"dim: must be the integer 2 or 3, got {_short(dim)}")
         name = self.data.get("name", "")
         if not isinstance(name, str):
-            raise SceneError(f"name: must be text, got {name!r}")
+            raise SceneError(f"name: must be text, got {_short(name)}")
         bounds = self.bounds(dim)
         vehicle = self.vehicle()
         obstacles_raw = self.field("obstacles")
@@ -201,22 +283,15 @@ class _SceneReader:
                 raise SceneError(
                     f"{label}: {list(point)} lies outside bounds {list(bounds.min)}..{list(bounds.max)}"
                 )
-            p = np.asarray(point, float).reshape(1, -1)
-            for i, obstacle in enumerate(obstacles):
-                d = float(obstacle.signed_distance(p)[0])
-                if d < vehicle.clearance:
-                    raise SceneError(
-                        f"obstacles[{i}] ({obstacle.kind}): {label} {list(point)} lies inside it grown by "
-                        f"clearance {vehicle.clearance:g} (distance {d:.4g})"
-                    )
+        _check_clear(obstacles, start, goal, bounds, vehicle.clearance)
         return Scene(
             dim=dim, bounds=bounds, start=start, goal=goal, vehicle=vehicle, obstacles=obstacles, name=name
         )
 
     def bounds(self, dim: int) -> Bounds:
         raw = self.field("bounds")
-        if not isinstance(raw, dict) or "min" not in raw or "max" not in raw:
-            raise SceneError("bounds: must be an object with 'min' and 'max'")
+        if not isinstance(raw, dict) or set(raw) != {"min", "max"}:
+            raise SceneError("bounds: must be an object with 'min' and 'max' (and nothing else)")
         lo = _vector(raw["min"], dim, "bounds.min")
         hi = _vector(raw["max"], dim, "bounds.max")
         for i, (a, b) in enumerate(zip(lo, hi)):
@@ -230,7 +305,7 @@ class _SceneReader:
             raise SceneError("vehicle: must be an object")
         unknown = set(raw) - {"clearance", "r1", "r2"}
         if unknown:
-            raise SceneError(f"vehicle: unknown field(s) {sorted(unknown)}")
+            raise SceneError(f"vehicle: unknown field(s) {sorted(map(str, unknown))}")
         return Vehicle(
             clearance=_non_negative(raw.get("clearance", 0.0), "vehicle.clearance"),
             r1=_non_negative(raw.get("r1", 0.0), "vehicle.r1"),
@@ -252,6 +327,39 @@ _FIELDS = {
 }
 
 
+def _check_clear(
+    obstacles: tuple[Obstacle, ...], start: tuple, goal: tuple, bounds: Bounds, clearance: float
+) -> None:
+    """Start and goal at least clearance (+ `CLEARANCE_SLACK` x span) from every obstacle.
+
+    Circles and spheres (the bulk of large scenes) in one numpy pass; other shapes one
+    `signed_distance` call each for both points."""
+    span = float(np.linalg.norm(bounds.hi - bounds.lo))
+    need = clearance + CLEARANCE_SLACK * span
+    pts = np.array([start, goal], float)
+    d = np.full((len(obstacles), 2), np.inf)
+    balls = [(i, o) for i, o in enumerate(obstacles) if isinstance(o, (Circle, Sphere))]
+    if balls:
+        centers = np.array([o.center for _, o in balls], float)
+        radii = np.array([o.radius for _, o in balls], float)
+        k = centers.shape[1]
+        d[[i for i, _ in balls]] = (
+            np.linalg.norm(pts[None, :, :k] - centers[:, None, :], axis=2) - radii[:, None]
+        )
+    ball_set = {i for i, _ in balls}
+    for i, o in enumerate(obstacles):
+        if i not in ball_set:
+            d[i] = o.signed_distance(pts)
+    bad = np.argwhere(d <= need)
+    if len(bad):
+        i, j = (int(x) for x in bad[np.lexsort((bad[:, 0], bad[:, 1]))][0])
+        label, point = ("start", start) if j == 0 else ("goal", goal)
+        raise SceneError(
+            f"obstacles[{i}] ({obstacles[i].kind}): {label} {list(point)} lies inside it grown by "
+            f"clearance {clearance:g} (distance {d[i, j]:.6g}; must be more than the clearance)"
+        )
+
+
 def _convex_vertices(raw: Any, where: str) -> tuple[tuple[float, float], ...]:
     if not isinstance(raw, list) or len(raw) < 3:
         raise SceneError(f"{where}: a polygon needs at least 3 vertices")
@@ -267,6 +375,8 @@ def _read_obstacle(raw: Any, index: int, dim: int) -> Obstacle:
         raise SceneError(f"{where}: must be an object")
     kind = raw.get("type")
     shapes = SHAPES_2D if dim == 2 else SHAPES_3D
+    if not isinstance(kind, str):
+        raise SceneError(f"{where}: type must be text, one of {sorted(shapes)}, got {_short(kind)}")
     if kind not in shapes:
         other = SHAPES_3D if dim == 2 else SHAPES_2D
         hint = f" ('{kind}' is a {5 - dim}D shape)" if kind in other else ""
@@ -279,7 +389,7 @@ def _read_obstacle(raw: Any, index: int, dim: int) -> Obstacle:
         raise SceneError(f"{where} ({kind}): missing field(s) {sorted(missing)}")
     unknown = set(raw) - required - optional - _OPTIONAL_OBSTACLE_KEYS - {"type"}
     if unknown:
-        raise SceneError(f"{where} ({kind}): unknown field(s) {sorted(unknown)}")
+        raise SceneError(f"{where} ({kind}): unknown field(s) {sorted(map(str, unknown))}")
     w = f"{where} ({kind})"
     yaw = _number(raw.get("yaw", 0.0), f"{w}.yaw")
 
