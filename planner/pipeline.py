@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from planner.collision import CollisionWorld
+from planner.complete.fallback import complete_fallback
 from planner.refine.smooth import dedupe, shortcut, shortcut_indices
 from planner.refine.taut import pull_taut
 from planner.refine.tighten import tighten_path
@@ -39,6 +41,39 @@ def _start_goal_failure(scene: Scene, world: CollisionWorld, name: str, t0: floa
                 time.perf_counter() - t0,
             )
     return None
+
+
+def _same_point(scene: Scene, world: CollisionWorld, name: str, t0: float) -> PlanResult | None:
+    """start == goal: ``ok`` with the one-point path of length zero."""
+    if not np.array_equal(scene.start_point, scene.goal_point):
+        return None
+    stats = PlanStats(collision_checks=world.checks)
+    return PlanResult.from_path([scene.start_point], name, time.perf_counter() - t0, stats=stats)
+
+
+def _not_found(scene: Scene, world: CollisionWorld, found, t0: float, time_limit_s: float) -> PlanResult:
+    """The search found no path: the complete fallback's path, its proof of enclosure, or ``timeout``."""
+    fallback = complete_fallback(scene, margin_for(scene), time.perf_counter() + time_limit_s)
+    stats = PlanStats(world.checks, found.expansions)
+    if fallback is not None and fallback.path is not None:
+        path = shortcut(world, fallback.path)
+        done = _finish(scene, world, path, "subgoal", t0, found.expansions)
+        return replace(done, extra={**done.extra, "complete_fallback": True})
+    if fallback is not None:
+        status = Status.TIMEOUT if fallback.timeout else Status.UNREACHABLE
+        return PlanResult.failure(status, fallback.reason, "subgoal", time.perf_counter() - t0, stats=stats)
+    if found.budget:
+        return PlanResult.failure(
+            Status.TIMEOUT, found.reason, "subgoal", time.perf_counter() - t0, stats=stats
+        )
+    why = "shapely is not installed" if scene.dim == 2 else "no complete method for this 3D scene"
+    return PlanResult.failure(
+        Status.UNREACHABLE,
+        f"{found.reason} (the sub-goal search is not complete and {why}: not a proof)",
+        "subgoal",
+        time.perf_counter() - t0,
+        stats=stats,
+    )
 
 
 def _finish(
@@ -132,7 +167,7 @@ def plan_subgoal(
     """Best-first search over sub-goal alternatives, then shortcutting."""
     t0 = time.perf_counter()
     world = CollisionWorld.from_scene(scene)
-    failed = _start_goal_failure(scene, world, "subgoal", t0)
+    failed = _start_goal_failure(scene, world, "subgoal", t0) or _same_point(scene, world, "subgoal", t0)
     if failed:
         return failed
     found = subgoal_search(
@@ -147,13 +182,7 @@ def plan_subgoal(
         bound_after=WALL_BOUND_AFTER,
     )
     if found.path is None:
-        return PlanResult.failure(
-            Status.UNREACHABLE,
-            found.reason,
-            "subgoal",
-            time.perf_counter() - t0,
-            stats=PlanStats(world.checks, found.expansions),
-        )
+        return _not_found(scene, world, found, t0, time_limit_s)
     raw = found.path
     path = _shorten(world, raw, list(found.keys), margin_for(scene)) if smooth else raw
     return _finish(scene, world, path, "subgoal", t0, found.expansions, subgoals=raw[1:-1])
@@ -173,7 +202,7 @@ def plan_paper(scene: Scene, max_steps: int = 2000) -> PlanResult:
     """The paper's greedy walk: nearest blocking obstacle, its rule's sub-goal, repeat (Sec. 2.1)."""
     t0 = time.perf_counter()
     world = CollisionWorld.from_scene(scene)
-    failed = _start_goal_failure(scene, world, "paper", t0)
+    failed = _start_goal_failure(scene, world, "paper", t0) or _same_point(scene, world, "paper", t0)
     if failed:
         return failed
     margin = margin_for(scene)

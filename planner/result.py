@@ -1,7 +1,9 @@
 """What every planner returns: a frozen `PlanResult`.
 
 Expected failures are statuses, not exceptions (as OMPL's PlannerStatus):
-``ok``, ``unreachable`` (no path exists or the method cannot find one),
+``ok``, ``unreachable`` (no path exists or the method cannot find one; the
+reason says which proof, or that there is none), ``timeout`` (a budget of
+expansions or seconds ran out first: nothing is known),
 ``local_minimum`` (potential-field methods), ``infeasible_turn`` (a corner no
 turn of the vehicle's radius can fly), ``invalid`` (a method produced a path
 that fails the collision world's check: reported, never silently kept).
@@ -22,6 +24,7 @@ from planner.geometry import path_length
 class Status(str, Enum):
     OK = "ok"
     UNREACHABLE = "unreachable"
+    TIMEOUT = "timeout"
     LOCAL_MINIMUM = "local_minimum"
     INFEASIBLE_TURN = "infeasible_turn"
     INVALID = "invalid"

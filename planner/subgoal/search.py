@@ -45,6 +45,9 @@ class SearchResult:
     expansions: int
     reason: str = ""
     keys: tuple = ()  # per path point, the key the closed set knew it by (a rule's feature, or the point)
+    budget: bool = (
+        False  # the search stopped on its budget (expansions or seconds), not on an empty open list
+    )
 
 
 _DIGITS = (7, 7, 7)
@@ -187,7 +190,7 @@ def subgoal_search(
             expansions += 1
             if expansions > max_expansions or (expansions % 64 == 0 and time.perf_counter() > deadline):
                 return SearchResult(
-                    None, expansions, f"search budget exhausted after {expansions} expansions"
+                    None, expansions, f"search budget exhausted after {expansions} expansions", budget=True
                 )
             if pos == blocked_at:
                 hit = blocked_hit
