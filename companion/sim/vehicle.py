@@ -7,9 +7,12 @@
     track = await sim.fly_mission(dt=0.2, time_scale=50)
     await sim.stop()
 
-It streams HEARTBEAT, SYS_STATUS, GLOBAL_POSITION_INT, HOME_POSITION and
-MISSION_CURRENT (with plan ids), answers AUTOPILOT_VERSION (MISSION_INT
-capability), MAV_CMD_REQUEST_MESSAGE, parameters and the mission protocol.
+It streams HEARTBEAT, SYS_STATUS, GLOBAL_POSITION_INT, HOME_POSITION,
+EXTENDED_SYS_STATE and MISSION_CURRENT (with plan ids), answers
+AUTOPILOT_VERSION (MISSION_INT capability), MAV_CMD_REQUEST_MESSAGE,
+parameters and the mission protocol; arming, modes, MISSION_START and
+DO_SET_MISSION_CURRENT, and AUTO flown as ArduCopter does, are
+`companion.sim.flight_modes` (`sim.flight`).
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from companion.mavlink.signing import SigningConfig
 from companion.mavlink.transport import open_transport, parse_url
 from companion.sim import kinematics
 from companion.sim.faults import Faults, FaultyTransport
+from companion.sim.flight_modes import FlightModes
 from companion.sim.mission_server import MissionServer, MissionServerConfig
 from companion.sim.params import ParamServer
 from companion.sim.profiles import PROFILES, Profile
@@ -85,6 +89,7 @@ class SimVehicle:
         self._preload: dict[int, list[MissionItem]] = {}
         self._param_overrides: dict[str, float] = {}
         self._peers: set[tuple[int, int]] = set()
+        self.flight = FlightModes(self)  # arming, modes, AUTO with the mission re-read on every change
 
     # ---- identity ----
 
@@ -140,6 +145,7 @@ class SimVehicle:
         return self
 
     async def stop(self) -> None:
+        await self.flight.stop()
         for task in self._tasks:
             task.cancel()
         for task in self._tasks:
@@ -251,6 +257,8 @@ class SimVehicle:
         self.missions.handle(msg)
         if msg.get_type() == "COMMAND_LONG" and self._target_ok(msg):
             self._on_command(msg)
+        elif msg.get_type() == "SET_MODE" and self._target_ok(msg):
+            self.flight.on_set_mode(msg)
 
     def _on_command(self, msg: Message) -> None:
         assert self.link is not None
@@ -264,6 +272,8 @@ class SimVehicle:
             send_after = mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION
         elif msg.command == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
             pass
+        elif (flight_result := self.flight.on_command(msg)) is not None:
+            result = flight_result
         else:
             result = mavlink.MAV_RESULT_UNSUPPORTED
         self.link.send(
@@ -325,6 +335,10 @@ class SimVehicle:
         if msg_id == mavlink.MAVLINK_MSG_ID_SYS_STATUS:
             sensors = 0x3FFFFF
             return mav.sys_status_encode(sensors, sensors, sensors, 100, 12600, 100, 90, 0, 0, 0, 0, 0, 0)
+        if msg_id == mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
+            if not self.flight.send_extended_sys_state:
+                return None
+            return mav.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_UNDEFINED, self.flight.landed_state())
         if msg_id == mavlink.MAVLINK_MSG_ID_MISSION_CURRENT:
             return mav.mission_current_encode(
                 self.current_seq,
@@ -363,16 +377,11 @@ class SimVehicle:
 
     def _heartbeat(self) -> Message:
         assert self.link is not None
-        mode = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-        if self.auto:
+        mode, custom, status = self.flight.heartbeat_fields()
+        if self.auto:  # flying (fly_mission, or AUTO): armed in AUTO
             mode |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED | mavlink.MAV_MODE_FLAG_AUTO_ENABLED
-        return self.link.mav.heartbeat_encode(
-            self.profile.mav_type,
-            self.autopilot_id,
-            mode,
-            self.profile.custom_mode_auto if self.auto else 0,
-            mavlink.MAV_STATE_ACTIVE if self.auto else mavlink.MAV_STATE_STANDBY,
-        )
+            custom, status = self.profile.custom_mode_auto, mavlink.MAV_STATE_ACTIVE
+        return self.link.mav.heartbeat_encode(self.profile.mav_type, self.autopilot_id, mode, custom, status)
 
     async def _stream(self) -> None:
         assert self.link is not None
@@ -384,6 +393,7 @@ class SimVehicle:
                 self.link.send(self._heartbeat())
                 self._send_message(mavlink.MAVLINK_MSG_ID_SYS_STATUS)
                 self._send_message(mavlink.MAVLINK_MSG_ID_MISSION_CURRENT)
+                self._send_message(mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE)
                 if self.config.stream_home:
                     self._send_message(mavlink.MAVLINK_MSG_ID_HOME_POSITION)
             self._send_message(mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT)
