@@ -8,7 +8,8 @@ the clearance, polygonised twice with shapely:
 
 - **outside** (a superset of every grown obstacle): circles and ellipses as
   the polygons of `sides` tangent lines, polygon corners rounded with arcs
-  whose chords are pushed out to touch the true arc. Every path in the
+  whose chords are pushed out beyond the true arc (GEOS's round buffer of
+  radius c / cos(pi / (2 q)), q = sides / 4 segments a quarter turn). Every path in the
   outside free space keeps the clearance. If start and goal share a
   component there, the shortest path in it is found on its visibility graph
   (reflex ring vertices, bitangent edges, visibility by shapely's exact
@@ -88,7 +89,9 @@ def grown(obstacle, grow: float, sides: int, outside: bool):
     if grow <= 0:
         return base
     if outside:
-        return base.buffer(grow / math.cos(math.pi / (4 * quad)), quad_segs=quad)
+        # GEOS rounds a fillet's segment count to the nearest integer, so a segment may span up to 1.5
+        # quanta (pi / (2 quad)): vertices at grow / cos(pi / (2 quad)) keep every chord outside the arc.
+        return base.buffer(grow / math.cos(math.pi / (2 * quad)), quad_segs=quad)
     return base.buffer(grow, quad_segs=quad)
 
 

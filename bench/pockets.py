@@ -1,0 +1,76 @@
+"""Random pockets, the long run: the planner against the shapely oracle of tests/pocket_oracle.py.
+
+    python bench/pockets.py [--scenes 500] [--seed 0]
+
+Prints the counts (false unreachable, missed enclosures, other statuses) for the default search and
+for the complete fallback alone (the search starved of expansions), and the distribution of the
+path length over the oracle's shortest length. The CI run is tests/test_pockets.py (60 scenes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from planner import plan  # noqa: E402
+from planner.scene import Scene  # noqa: E402
+from tests.pocket_oracle import connected, pocket_scene, shortest_length  # noqa: E402
+
+RUNS = {"search": {}, "fallback": {"max_expansions": 2}}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", type=int, default=500)
+    ap.add_argument("--seed", type=int, default=0, help="first scene seed (scenes are seed, seed + 1, ...)")
+    args = ap.parse_args(argv)
+    counts = {name: Counter() for name in RUNS}
+    ratios: dict[str, list[float]] = {name: [] for name in RUNS}
+    times: dict[str, list[float]] = {name: [] for name in RUNS}
+    shapes: Counter = Counter()
+    worst: dict[str, tuple[float, str]] = {name: (0.0, "") for name in RUNS}
+    for seed in range(args.seed, args.seed + args.scenes):
+        data, _ = pocket_scene(seed)
+        shapes[data["name"].split("-")[1]] += 1
+        scene = Scene.from_dict(data)
+        reachable = connected(data)
+        optimum = shortest_length(data) if reachable else float("inf")
+        for name, options in RUNS.items():
+            t0 = time.perf_counter()
+            result = plan(scene, **options)
+            times[name].append(time.perf_counter() - t0)
+            status = result.status.value
+            if reachable and status == "unreachable":
+                counts[name]["false unreachable"] += 1
+                print(f"false unreachable ({name}): {data['name']}: {result.reason}")
+            elif not reachable and result.ok:
+                counts[name]["missed enclosure"] += 1
+            else:
+                counts[name][f"{'open' if reachable else 'closed'} -> {status}"] += 1
+            if reachable and result.ok:
+                ratio = result.length / optimum
+                ratios[name].append(ratio)
+                worst[name] = max(worst[name], (ratio, data["name"]))
+    print(f"{args.scenes} pocket scenes (seeds {args.seed}..{args.seed + args.scenes - 1}): {dict(shapes)}")
+    for name in RUNS:
+        r = np.array(ratios[name])
+        q = np.percentile(r, [50, 90, 99, 100]) if len(r) else [np.nan] * 4
+        print(f"\n{name}: {dict(counts[name])}")
+        print(
+            f"  length / optimum over {len(r)} paths: median {q[0]:.4f}, p90 {q[1]:.4f}, p99 {q[2]:.4f}, "
+            f"max {q[3]:.4f} ({worst[name][1]}); <= 1.01: {int((r <= 1.01).sum())}"
+        )
+        t = np.array(times[name]) * 1e3
+        print(f"  plan time ms: median {np.median(t):.1f}, p90 {np.percentile(t, 90):.1f}, max {t.max():.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
