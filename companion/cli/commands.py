@@ -27,14 +27,13 @@ from companion.cli.options import (
     signing_config,
 )
 from companion.errors import CompanionError
-from companion.geo.fence_world import validate_fence
 from companion.geo.geodesy import GeoPoint
 from companion.mavlink.connection import Connection, connect
 from companion.mavlink.errors import LinkError
 from companion.mavlink.items import MissionItem
 from companion.mavlink.mission import MissionType
 from companion.mavlink.params import Param
-from companion.transfer.validate import validate_items
+from companion.transfer.validate import validate_fence_upload, validate_items
 from companion.transfer.vehicle_form import for_vehicle, from_vehicle, has_home_item
 from companion.transfer.verified import upload_verified
 
@@ -215,7 +214,7 @@ async def run_plan_command(args: argparse.Namespace) -> int:
             raise CliError(f"{args.file}: has no {kind} items")
         validate_items(items, mission_type)  # before connecting: a broken rule sends nothing
         if kind == "fence":
-            validate_fence(items)  # the service's fence rules
+            validate_fence_upload(items)  # the service's fence rules, and no repeated or collinear vertex
     async with await open_connection(args) as vehicle:
         if kind == "mission" and args.action == "upload":
             items = for_vehicle(items, vehicle.autopilot)  # PX4: no home item, DO_JUMPs one lower
@@ -246,7 +245,7 @@ async def run_plan_command(args: argparse.Namespace) -> int:
                 items,
                 mission_type=mission_type,
                 backup_dir="geoplan-backups",
-                validate=validate_fence if kind == "fence" else None,
+                validate=validate_fence_upload if kind == "fence" else None,
             )
             if not result.ok:
                 raise CliError(

@@ -6,13 +6,17 @@ that adds its parser and sets `handler`, an async function taking the parsed
 args and returning the exit status. Add a subcommand by writing one such
 function and listing it in `REGISTRARS`. Failures are one line on stderr and
 exit 1; a usage error exits 2 (argparse); each command's --help lists its exit
-status.
+status. No input gives a traceback: a bad file, value or link is one line
+naming the item and the rule (`InputError`, `LinkError`, ...), and anything
+else that escapes a command is one line naming the exception (exit 1; with
+GEOPLAN_DEBUG=1 in the environment it is raised, traceback and all).
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -73,4 +77,9 @@ def main(argv: list[str] | None = None) -> int:
     except (LinkError, CliError, CompanionError, OSError, ValueError) as exc:
         message = str(exc) or type(exc).__name__
         print(f"companion {args.command}: error: {message}", file=sys.stderr)
+        return 1
+    except Exception as exc:  # an input no rule above names: still one line, never a traceback
+        if os.environ.get("GEOPLAN_DEBUG"):
+            raise
+        print(f"companion {args.command}: error: {type(exc).__name__}: {str(exc)[:300]}", file=sys.stderr)
         return 1

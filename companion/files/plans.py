@@ -117,18 +117,49 @@ def with_home(home: GeoPoint, items: list[MissionItem]) -> list[MissionItem]:
 # ---------------------------------------------------------------- helpers
 
 
+def _short(value: Any) -> str:
+    """repr of a value from a file, cut short (a hostile file's value may be huge)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**30:
+        return "an integer of more than 30 digits"
+    try:
+        text = repr(value)
+    except (RecursionError, ValueError):
+        return f"a {type(value).__name__}"
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _num(value: Any, where: str, allow_null: bool = False) -> float:
+    """A finite number (null -> NaN, QGC's "unchanged", where `allow_null`)."""
     if value is None and allow_null:
         return math.nan
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise PlanError(f"{where}: {value!r} is not a number")
+        raise PlanError(f"{where}: {_short(value)} is not a number")
+    if isinstance(value, int) and abs(value) > 10**30:
+        raise PlanError(f"{where}: {_short(value)} is out of range")
+    if not math.isfinite(value):
+        raise PlanError(f"{where}: {_short(value)} is not finite")
     return float(value)
 
 
 def _int(value: Any, where: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
-        raise PlanError(f"{where}: {value!r} is not an integer")
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or (isinstance(value, float) and not (math.isfinite(value) and value.is_integer()))
+    ):
+        raise PlanError(f"{where}: {_short(value)} is not an integer")
+    if abs(value) > 2**32:
+        raise PlanError(f"{where}: {_short(value)} is out of range")
     return int(value)
+
+
+def _version(value: Any, allowed: tuple[int, ...], where: str) -> None:
+    """A version field, checked when present (QGC writes them; hand-made files may leave them out)."""
+    if value is None:
+        return
+    if type(value) is not int or value not in allowed:
+        want = " or ".join(map(str, allowed))
+        raise PlanError(f"{where}: version {_short(value)} is not supported (need {want})")
 
 
 def _json_num(x: float) -> float | None:
@@ -147,7 +178,7 @@ def _geo(lat: Any, lon: Any, alt: Any, where: str) -> GeoPoint:
 
 def _latlon_pair(value: Any, where: str) -> tuple[float, float]:
     if not isinstance(value, (list, tuple)) or len(value) < 2:
-        raise PlanError(f"{where}: expected [lat, lon], got {value!r}")
+        raise PlanError(f"{where}: expected [lat, lon], got {_short(value)}")
     p = _geo(value[0], value[1], 0.0, where)
     return p.lat_deg, p.lon_deg
 
@@ -160,16 +191,18 @@ def plan_from_dict(doc: Any) -> Plan:
     if not isinstance(doc, dict):
         raise PlanError("plan: top level must be a JSON object")
     if doc.get("fileType") != "Plan":
-        raise PlanError(f"plan: fileType must be 'Plan', got {doc.get('fileType')!r}")
+        raise PlanError(f"plan: fileType must be 'Plan', got {_short(doc.get('fileType'))}")
+    _version(doc.get("version"), (1,), "plan")
     mission = doc.get("mission")
     if not isinstance(mission, dict):
         raise PlanError("plan: 'mission' object is missing")
+    _version(mission.get("version"), (2,), "mission")
 
     home = None
     hp = mission.get("plannedHomePosition")
     if hp is not None:
         if not isinstance(hp, list) or len(hp) != 3:
-            raise PlanError(f"plannedHomePosition: expected [lat, lon, alt], got {hp!r}")
+            raise PlanError(f"plannedHomePosition: expected [lat, lon, alt], got {_short(hp)}")
         home = _geo(hp[0], hp[1], hp[2], "plannedHomePosition")
 
     raw_items = mission.get("items", [])
@@ -209,7 +242,7 @@ def _simple_item(raw: Any, index: int) -> MissionItem:
             "convert it to simple waypoints in the ground station first"
         )
     if kind != "SimpleItem":
-        raise PlanError(f"{where}: type must be 'SimpleItem', got {kind!r}")
+        raise PlanError(f"{where}: type must be 'SimpleItem', got {_short(kind)}")
     for key in ("command", "frame", "params"):
         if key not in raw:
             raise PlanError(f"{where}: '{key}' is required")
@@ -258,6 +291,10 @@ def _fence_from_dict(geo: Any) -> list[MissionItem]:
         return []
     if not isinstance(geo, dict):
         raise PlanError("geoFence: must be an object")
+    _version(geo.get("version"), (2,), "geoFence")
+    for key in ("polygons", "circles"):
+        if not isinstance(geo.get(key, []), list):
+            raise PlanError(f"geoFence {key}: must be a list")
     out: list[MissionItem] = []
 
     def add(
@@ -280,10 +317,13 @@ def _fence_from_dict(geo: Any) -> list[MissionItem]:
         where = f"geoFence polygon {i}"
         if not isinstance(poly, dict) or not isinstance(poly.get("polygon"), list):
             raise PlanError(f"{where}: expected {{'polygon': [[lat, lon], ...], 'inclusion': bool}}")
+        _version(poly.get("version"), (1,), where)
         incl = poly.get("inclusion", True)
         if not isinstance(incl, bool):
             raise PlanError(f"{where}: inclusion must be true or false")
         verts = [_latlon_pair(v, f"{where} vertex {k}") for k, v in enumerate(poly["polygon"])]
+        if len(verts) < 3:
+            raise PlanError(f"{where}: a polygon needs at least 3 vertices, got {len(verts)}")
         for lat, lon in verts:
             add(CMD_POLY_INCL if incl else CMD_POLY_EXCL, lat, lon, float(len(verts)))
     for i, circ in enumerate(geo.get("circles", [])):
@@ -293,6 +333,7 @@ def _fence_from_dict(geo: Any) -> list[MissionItem]:
             raise PlanError(
                 f"{where}: expected {{'circle': {{'center': [lat, lon], 'radius': r}}, 'inclusion': bool}}"
             )
+        _version(circ.get("version"), (1,), where)
         incl = circ.get("inclusion", True)
         if not isinstance(incl, bool):
             raise PlanError(f"{where}: inclusion must be true or false")
@@ -301,7 +342,7 @@ def _fence_from_dict(geo: Any) -> list[MissionItem]:
     br = geo.get("breachReturn")
     if br is not None:
         if not isinstance(br, list) or len(br) not in (2, 3):
-            raise PlanError(f"geoFence breachReturn: expected [lat, lon, alt], got {br!r}")
+            raise PlanError(f"geoFence breachReturn: expected [lat, lon, alt], got {_short(br)}")
         p = _geo(br[0], br[1], br[2] if len(br) == 3 else 0.0, "geoFence breachReturn")
         add(CMD_FENCE_RETURN, p.lat_deg, p.lon_deg, 0.0, p.alt_m, FRAME_RELATIVE)
     return out
@@ -312,10 +353,11 @@ def _rally_from_dict(rp: Any) -> list[MissionItem]:
         return []
     if not isinstance(rp, dict) or not isinstance(rp.get("points", []), list):
         raise PlanError("rallyPoints: expected {'points': [[lat, lon, alt], ...]}")
+    _version(rp.get("version"), (2,), "rallyPoints")
     out = []
     for i, pt in enumerate(rp.get("points", [])):
         if not isinstance(pt, list) or len(pt) != 3:
-            raise PlanError(f"rally point {i}: expected [lat, lon, alt], got {pt!r}")
+            raise PlanError(f"rally point {i}: expected [lat, lon, alt], got {_short(pt)}")
         p = _geo(pt[0], pt[1], pt[2], f"rally point {i}")
         out.append(
             MissionItem(
@@ -409,10 +451,21 @@ def _fence_to_dict(fence: list[MissionItem]) -> dict[str, Any]:
     return out
 
 
+def _long_int(text: str) -> int | float:
+    # past Python's 4300-digit conversion limit int() raises: refused by the range rules instead
+    return int(text) if len(text) <= 40 else math.inf
+
+
 def plan_from_json(text: str) -> Plan:
+    """Plan from `.plan` text. NaN, Infinity, 1e400 and 40-digit integers parse, to be refused by the
+    number rules where they stand (the item named); nesting past the recursion limit is refused."""
     try:
-        doc = json.loads(text)
+        doc = json.loads(text, parse_int=_long_int)
     except json.JSONDecodeError as exc:
+        raise PlanError(f"plan: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise PlanError("plan: not valid JSON (nested too deeply)") from None
+    except ValueError as exc:
         raise PlanError(f"plan: not valid JSON ({exc})") from None
     return plan_from_dict(doc)
 
@@ -440,11 +493,19 @@ def plan_from_waypoints_text(text: str) -> Plan:
         if len(fields) != 12:
             raise PlanError(f"{where}: expected 12 tab-separated fields, got {len(fields)}")
         try:
-            idx, cur, frame, cmd = (int(float(f)) for f in fields[:4])
+            idx, cur, frame, cmd = (_wpl_int(f) for f in fields[:4])
             vals = [float(f) for f in fields[4:11]]
-            auto = int(float(fields[11]))
+            auto = _wpl_int(fields[11])
         except ValueError:
-            raise PlanError(f"{where}: a field is not a number") from None
+            raise PlanError(
+                f"{where}: a field is not a number (index, current, frame, command and "
+                "autocontinue are integers)"
+            ) from None
+        for name, flag in (("current", cur), ("autocontinue", auto)):
+            if flag not in (0, 1):
+                raise PlanError(f"{where}: {name} must be 0 or 1, got {flag}")
+        if not all(math.isfinite(v) for v in vals[4:]):
+            raise PlanError(f"{where}: latitude, longitude and altitude must be finite")
         if idx != len(items):
             raise PlanError(f"{where}: index {idx} should be {len(items)} (items must be numbered 0..n-1)")
         items.append(
@@ -465,6 +526,14 @@ def plan_from_waypoints_text(text: str) -> Plan:
         h = items[0]
         home = _geo(h.lat_deg, h.lon_deg, h.alt_m, "waypoints line 2 (home)")
     return Plan(home=home, mission=items)
+
+
+def _wpl_int(text: str) -> int:
+    """An integer field of a .waypoints line ("16" or "16.0"; not "16.5", "nan" or "1e30")."""
+    x = float(text)
+    if not (math.isfinite(x) and x.is_integer() and abs(x) <= 2**32):
+        raise ValueError(text)
+    return int(x)
 
 
 def _fmt(x: float) -> str:
@@ -501,7 +570,13 @@ def plan_to_waypoints_text(plan: Plan) -> str:
 def load_plan(path: str | Path) -> Plan:
     """Read a `.plan` (QGC JSON) or `.waypoints`/`.txt`/`.mission` (QGC WPL 110) file."""
     p = Path(path)
-    text = p.read_text(encoding="utf-8")
+    raw = p.read_bytes()
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")) or b"\x00" in raw[:4]:
+        raise PlanError(f"{p.name}: not UTF-8 text (UTF-16/32 bytes); save it as UTF-8")
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise PlanError(f"{p.name}: not UTF-8 text (byte {exc.start}: {exc.reason})") from None
     if p.suffix.lower() == ".plan":
         return plan_from_json(text)
     if p.suffix.lower() in (".waypoints", ".txt", ".mission"):

@@ -29,6 +29,7 @@ FENCE_TYPE_POLYGON = 4
 FENCE_TYPE_ALT_MIN = 8
 
 DEFAULT_CEILING_M = 1000.0
+MAX_RADIUS_M = 1e6  # a fence circle's largest radius: far past any flight, small enough for the geometry
 DEFAULT_FLOOR_M = -100.0
 
 
@@ -182,6 +183,10 @@ def group_zones(items: Sequence[MissionItem]) -> list[tuple[int, list[MissionIte
             r = it.params[0]
             if not (math.isfinite(r) and r > 0):
                 raise FenceError(f"fence item seq {it.seq}: circle radius {r} must be positive")
+            if r > MAX_RADIUS_M:
+                raise FenceError(
+                    f"fence item seq {it.seq}: circle radius {r:g} m is over {MAX_RADIUS_M:g} m (1000 km)"
+                )
         zones.append((it.command, [it]))
         i += 1
     return zones
