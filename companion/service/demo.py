@@ -134,7 +134,13 @@ async def run_demo(out_dir: str | Path = ".", profile: str = "copter", picture: 
 
 
 def draw(
-    path: Path, world: FenceWorld, original: list, planned: list, track_enu: np.ndarray, title: str
+    path: Path,
+    world: FenceWorld,
+    original: list,
+    planned: list,
+    track_enu: np.ndarray,
+    title: str,
+    track_label: str = "flown track (simulated)",
 ) -> None:
     """Fence, original mission, planned mission and flown track, east/north metres around home."""
     import matplotlib
@@ -157,9 +163,7 @@ def draw(
     ax.plot(o[:, 0], o[:, 1], "--", color="0.5", lw=1, label="original mission")
     ax.plot(p[:, 0], p[:, 1], "-o", color="tab:blue", lw=1.2, ms=3, label="planned mission")
     if len(track_enu):
-        ax.plot(
-            track_enu[:, 0], track_enu[:, 1], "-", color="tab:orange", lw=1, label="flown track (simulated)"
-        )
+        ax.plot(track_enu[:, 0], track_enu[:, 1], "-", color="tab:orange", lw=1, label=track_label)
     ax.plot([0], [0], "k^", ms=8, label="home")
     ax.set_aspect("equal")
     ax.set_xlabel("east of home [m]")

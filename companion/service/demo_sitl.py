@@ -84,6 +84,7 @@ async def run_demo_sitl(out_dir: str | Path, profile: str, sitl_dir: str | Path)
             planned,
             track_enu,
             f"{result.report.text} (ArduPilot SITL {profile})",
+            track_label=f"flown track (ArduPilot SITL {profile})",
         )
     return DemoResult(
         result,
