@@ -15,6 +15,7 @@ import numpy as np
 
 from planner.collision import CollisionWorld
 from planner.complete.fallback import complete_fallback
+from planner.corners.flyable import clean_path
 from planner.refine.smooth import dedupe, shortcut, shortcut_indices
 from planner.refine.taut import pull_taut
 from planner.refine.tighten import tighten_path
@@ -80,7 +81,7 @@ def _finish(
     scene: Scene, world: CollisionWorld, path: np.ndarray, name: str, t0: float, expansions: int, subgoals=()
 ) -> PlanResult:
     """Post-processing shared by the sub-goal methods, and the final certification."""
-    path = dedupe(path)
+    path = clean_path(dedupe(path), world)
     # Corner fixes for the vehicle's turning radii, one place for every method.
     corners_kw: dict = {}
     if scene.vehicle.r1 > 0 or (scene.dim == 3 and scene.vehicle.r2 > 0):

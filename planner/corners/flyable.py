@@ -18,6 +18,38 @@ from planner.corners.curve import (
 )
 from planner.corners.fixes import apply_fixes, vertical_manoeuvre
 
+MIN_SEGMENT_M = 1e-3  # no two consecutive points of a returned path (samples or waypoints) are closer
+
+
+def clean_path(pts: Array, world=None, min_segment: float = MIN_SEGMENT_M) -> Array:
+    """`pts` without points closer than `min_segment` to the previous kept one (start and goal stay).
+
+    A point closer to the goal than `min_segment` gives way to the goal. The
+    chords that replace dropped points are checked with `world` (when given):
+    if one is not free, only exact repeats (1e-9) are removed. No repeated
+    point is left, so every segment has a heading.
+    """
+    pts = np.asarray(pts, float)
+    if len(pts) < 2:
+        return pts
+    keep = [0]
+    for i in range(1, len(pts) - 1):
+        if math.dist(pts[i], pts[keep[-1]]) >= min_segment:
+            keep.append(i)
+    last = len(pts) - 1
+    while len(keep) > 1 and math.dist(pts[last], pts[keep[-1]]) < min_segment:
+        keep.pop()
+    if math.dist(pts[last], pts[keep[-1]]) > 0.0:
+        keep.append(last)
+    if len(keep) == len(pts):
+        return pts
+    out = pts[keep]
+    if world is not None and len(out) > 1:
+        merged = np.flatnonzero(np.diff(keep) > 1)
+        if not all(world.segment_free(out[j], out[j + 1]) for j in merged.tolist()):
+            return clean_path(pts, None, 1e-9)
+    return out
+
 
 def _arcs(curve: Curve, poly: Array) -> tuple[Arc, ...]:
     g = curve.ground
@@ -217,7 +249,7 @@ def make_flyable(
                     failure_now.corner, failure_now.point, f"{failure_now.reason}; vertical manoeuvre: {why}"
                 )
         if curve is not None:
-            pts = curve.points
+            pts = clean_path(curve.points, world)
             length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
             # The vertical manoeuvre's climb and descent vertices (on the ground track's straight lines) are
             # kept as autopilot waypoints.
@@ -236,7 +268,7 @@ def make_flyable(
                 tuple(labels),
                 length,
                 replanned,
-                sparse=sparse_waypoints(curve, world, profile_corners=profile_corners),
+                sparse=clean_path(sparse_waypoints(curve, world, profile_corners=profile_corners), world),
             )
         failure = failure if failure is not None else failure_now
         if replan is not None and tried < 2:
