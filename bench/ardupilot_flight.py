@@ -81,16 +81,27 @@ def fly(vehicle: str, speedup: float | None, save: Path | None = None) -> None:
             for kind in ("fence", "mission"):
                 companion(kind, "upload", "--connect", url, str(source), cwd=tmp_path)
             out = tmp_path / "planned.plan"
-            got = companion("plan-once", "--connect", url, "--margin", str(MARGIN_M[vehicle]), "--backup-dir",
-                            str(tmp_path / "backups"), "--out", str(out), cwd=tmp_path)
+            got = companion(
+                "plan-once",
+                "--connect",
+                url,
+                "--margin",
+                str(MARGIN_M[vehicle]),
+                "--backup-dir",
+                str(tmp_path / "backups"),
+                "--out",
+                str(out),
+                cwd=tmp_path,
+            )
             limits = re.search(r"limits: R1 ([\d.]+) m", got.stdout + got.stderr)
             if got.returncode != 0:
                 print(f"{vehicle}: plan-once failed ({got.returncode}): {(got.stdout + got.stderr)[-400:]}")
                 return
             planned = load_plan(out)
             t0 = time.monotonic()
-            flight = fly_mission(sitl, last_seq=len(planned.mission) - 1, lands=True, sim_budget_s=3000,
-                                 wall_budget_s=600)
+            flight = fly_mission(
+                sitl, last_seq=len(planned.mission) - 1, lands=True, sim_budget_s=3000, wall_budget_s=600
+            )
             wall = time.monotonic() - t0
             if save is not None:
                 save.mkdir(parents=True, exist_ok=True)
@@ -103,20 +114,29 @@ def fly(vehicle: str, speedup: float | None, save: Path | None = None) -> None:
     print(f"{vehicle} (margin {MARGIN_M[vehicle]:g} m, speedup {SPEEDUP[vehicle]:g}):")
     print(f"  planned closest approach {planned_m:6.1f} m")
     print(f"  flown closest approach   {flown.least_exclusion_m:6.1f} m   ({flown.describe()})")
-    print(f"  R1 from parameters {limits.group(1) if limits else '?'} m, tightest turn flown at cruise "
-          f"{tightest_turn_m(flight):.1f} m")
-    print(f"  mission completed: {flight.completed}; {flight.sim_s:.0f} s simulated in {wall:.0f} s wall "
-          f"({flight.sim_s / max(wall, 1e-9):.1f} x)")
+    print(
+        f"  R1 from parameters {limits.group(1) if limits else '?'} m, tightest turn flown at cruise "
+        f"{tightest_turn_m(flight):.1f} m"
+    )
+    print(
+        f"  mission completed: {flight.completed}; {flight.sim_s:.0f} s simulated in {wall:.0f} s wall "
+        f"({flight.sim_s / max(wall, 1e-9):.1f} x)"
+    )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--vehicle", choices=["copter", "plane", "both"], default="both")
     parser.add_argument("--speedup", type=float, default=None, help="SITL speedup (default: the tests')")
-    parser.add_argument("--save", type=Path, default=None, metavar="DIR",
-                        help="write each flight's track (.npy: t, lat, lon, rel alt, vn, ve) and planned .plan here")
+    parser.add_argument(
+        "--save",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="write each flight's track (.npy: t, lat, lon, rel alt, vn, ve) and planned .plan here",
+    )
     args = parser.parse_args()
-    for vehicle in (["copter", "plane"] if args.vehicle == "both" else [args.vehicle]):
+    for vehicle in ["copter", "plane"] if args.vehicle == "both" else [args.vehicle]:
         fly(vehicle, args.speedup, args.save)
 
 
