@@ -12,6 +12,7 @@ import time
 from dataclasses import replace
 
 import numpy as np
+import numpy.ma  # noqa: F401  np.median (the collision world's cell size) imports it on first use: not in time_ms
 
 from planner.collision import CollisionWorld
 from planner.complete.fallback import complete_fallback
