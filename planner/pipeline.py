@@ -211,10 +211,11 @@ def plan_paper(scene: Scene, max_steps: int = 2000) -> PlanResult:
     path = [scene.start_point]
     visited: set[tuple] = {tuple(np.round(scene.start_point, 7))}
     steps = 0
+    out_of_steps = f"no path after {max_steps} greedy steps"
 
     def fail(reason: str) -> PlanResult:
         return PlanResult.failure(
-            Status.UNREACHABLE,
+            Status.TIMEOUT if reason == out_of_steps else Status.UNREACHABLE,
             reason,
             "paper",
             time.perf_counter() - t0,
@@ -228,7 +229,7 @@ def plan_paper(scene: Scene, max_steps: int = 2000) -> PlanResult:
         while True:
             steps += 1
             if steps > max_steps:
-                return f"no path after {max_steps} greedy steps"
+                return out_of_steps
             cur = path[-1]
             hit = world.first_hit(cur, target)
             if hit is None:

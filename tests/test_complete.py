@@ -94,3 +94,8 @@ def test_start_equal_to_goal_is_a_zero_length_path():
         for method in ("subgoal", "paper"):
             result = plan(Scene.from_dict(data), method=method)
             assert result.ok and result.length == 0.0 and len(result.path) == 1
+
+
+def test_the_paper_walk_out_of_steps_is_a_timeout():
+    result = plan(_ring2d(gap=True), method="paper", max_steps=1)
+    assert result.status is Status.TIMEOUT and "greedy steps" in result.reason
