@@ -25,17 +25,35 @@ from __future__ import annotations
 import asyncio
 import math
 from dataclasses import replace
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from companion.geo.geodesy import to_enu
+from companion.geo.geodesy import GeoPoint, to_enu
 from companion.mavlink.items import MISSION, MissionItem
 from companion.mavlink.link import Message
 from companion.sim import kinematics
+from companion.sim.mission_server import MissionServer
+from companion.sim.profiles import Profile
 
-if TYPE_CHECKING:
-    from companion.sim.vehicle import SimVehicle
+
+class SimVehicle(Protocol):
+    """What flying needs of `companion.sim.vehicle.SimVehicle` (no import: it owns a FlightModes)."""
+
+    state: kinematics.State
+    current_seq: int
+    auto: bool
+    profile: Profile
+    missions: MissionServer | None
+
+    @property
+    def mission(self) -> list[MissionItem]: ...
+
+    @property
+    def home(self) -> GeoPoint: ...
+
+    def limits(self) -> kinematics.Limits: ...
+
 
 FORCE_DISARM = 21196  # param2 of MAV_CMD_COMPONENT_ARM_DISARM that disarms in the air
 ON_GROUND_M = 0.5  # below this height above home, with no flight going on, the vehicle is landed
