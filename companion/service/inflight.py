@@ -17,9 +17,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
-from companion.geo.fence_world import FenceWorld
+from companion.geo.fence_items import FenceError
+from companion.geo.fence_world import FenceWorld, fence_to_world
 from companion.geo.geodesy import GeoPoint, horizontal_to_enu
+from companion.mavlink.items import MissionItem
 from companion.service import report
+from companion.service.config import ServiceConfig
 from companion.service.flight_state import FlightState
 
 POLICIES = ("defer", "refuse")
@@ -51,14 +54,35 @@ def holds(state: FlightState, policy: str) -> bool:
     return state.armed if policy == "refuse" else state.airborne
 
 
-def decide(state: FlightState, policy: str, world: FenceWorld, home: GeoPoint, why: str = "") -> Decision:
-    """Whether to upload now, and the report when not. `why`: what changed ("new fence")."""
+def world_of(
+    fence: list[MissionItem], home: GeoPoint, params: dict[str, float], config: ServiceConfig
+) -> FenceWorld | None:
+    """The fence as zones (None: the fence itself is refused)."""
+    try:
+        p = config.planning
+        return fence_to_world(fence, home, params, p.margin_m, circle_sagitta_m=p.circle_sagitta_m)
+    except FenceError:
+        return None
+
+
+def decide(
+    state: FlightState,
+    policy: str,
+    world: FenceWorld | None,
+    home: GeoPoint,
+    why: str = "",
+    zones_only: bool = False,
+) -> Decision:
+    """Whether to upload now, and the report when not. `why`: what changed ("new fence");
+    `zones_only`: only an armed vehicle inside a zone holds the pass (planning refused it anyway)."""
     what = why or "mission or fence changed"
-    if state.armed:
+    if state.armed and world is not None:
         zone = inside_zone(state, world, home)
         if zone is not None:
             verdict = Verdict.DEFER if policy == "defer" else Verdict.REFUSE
             return Decision(verdict, in_zone(zone, state))
+    if zones_only:
+        return Decision(Verdict.UPLOAD)
     if policy == "refuse" and state.armed:
         return Decision(Verdict.REFUSE, refused_armed(what, state))
     if policy == "defer" and state.airborne:

@@ -323,8 +323,9 @@ class Service:
             # In a worker thread: the link keeps reading (a serial or TCP buffer must not fill
             # while the planner runs) and the service stays responsive to signals.
             planned = await asyncio.to_thread(plan_vehicle, snap, self.config, source)
-        except PlanRefused as exc:
-            return self._finish(
+        except PlanRefused as exc:  # an armed vehicle inside a zone is told so first
+            held = await self._inflight_gate(conn, snap, None, why or self.memory.deferred or "", timings)
+            return held or self._finish(
                 conn, PassResult(PassStatus.REFUSED, report.refused(str(exc)), timings_s=timings)
             )
         except Exception as exc:  # a planner bug must not take the service down; nothing is uploaded
@@ -437,15 +438,20 @@ class Service:
         return self._finish(conn, PassResult(status, rep, planned, outcome, plan_path, timings))
 
     async def _inflight_gate(
-        self, conn: Connection, snap: Snapshot, planned: Planned, why: str, timings: dict[str, float]
+        self, conn: Connection, snap: Snapshot, planned: Planned | None, why: str, timings: dict[str, float]
     ) -> PassResult | None:
-        """Re-read the flight state just before uploading; a result (nothing uploaded) when the
-        `[inflight]` policy holds the upload back (companion.service.inflight)."""
+        """Re-read the flight state just before uploading: a result (nothing uploaded) when the `[inflight]`
+        policy holds the upload back (`inflight`); without a plan only for an armed vehicle in a zone."""
         try:
             state = await read_flight_state(conn)
         except LinkError as exc:
-            return PassResult(PassStatus.LINK_ERROR, report.link_error(f"flight state: {exc}"), planned)
-        d = inflight.decide(state, self.config.inflight.policy, planned.world, snap.home, why)
+            return self._finish(
+                conn, PassResult(PassStatus.LINK_ERROR, report.link_error(f"flight state: {exc}"), planned)
+            )
+        world = (
+            planned.world if planned else inflight.world_of(snap.fence, snap.home, snap.params, self.config)
+        )
+        d = inflight.decide(state, self.config.inflight.policy, world, snap.home, why, planned is None)
         if d.verdict is Verdict.DEFER:
             self.memory.deferred = why or "mission or fence changed"
         if d.report is None:

@@ -1,0 +1,208 @@
+"""In flight on the simulated vehicle: the service never uploads under an armed, flying vehicle by default.
+
+The copter flies the service's planned survey in AUTO (companion.sim.flight_modes:
+a mission changed in flight restarts the current command at the same index,
+as ArduCopter does); the operator's ground station (MAVSDK) uploads a new
+fence meanwhile. The STATUSTEXTs the service sends are read where the vehicle
+receives them (ArduPilot forwards them to the ground station).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+from dataclasses import replace
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+from service_fixtures import demo_plan, fast_config, free_udp_port, ground_station_for, polyline_enu  # noqa: F401
+from shapely.geometry import LineString, Point
+
+from companion.geo.geodesy import enu_to_geodetic, horizontal_to_enu
+from companion.mavlink.items import MissionItem
+from companion.service import report
+from companion.service.service import PassStatus, Service
+from companion.sim import SimConfig, SimVehicle
+
+COPTER_LOITER = 5
+
+
+async def wait_for(cond, timeout_s: float = 30.0) -> None:
+    async with asyncio.timeout(timeout_s):
+        while not cond():
+            await asyncio.sleep(0.05)
+
+
+def circle_between(a: MissionItem, b: MissionItem, radius_m: float = 40.0) -> MissionItem:
+    return MissionItem(
+        0,
+        mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
+        frame=0,
+        params=(radius_m, 0, 0, 0),
+        lat_deg=(a.lat_deg + b.lat_deg) / 2,
+        lon_deg=(a.lon_deg + b.lon_deg) / 2,
+        mission_type=1,
+    )
+
+
+class Flight:
+    """The simulated copter, the service watching it, the ground station, the STATUSTEXTs the vehicle got."""
+
+    def __init__(self, sim: SimVehicle, service: Service, gs, task: asyncio.Task, stop: asyncio.Event):
+        self.sim, self.service, self.gs, self.task, self.stop = sim, service, gs, task, stop
+        self.texts: list[tuple[float, int, str]] = []
+        assert sim.link is not None
+        sim.link.add_listener(self._on_message)
+
+        self._chunks: dict[int, int] = {}  # STATUSTEXT id -> index in texts
+
+    def _on_message(self, msg) -> None:
+        if msg.get_type() != "STATUSTEXT":
+            return
+        text = msg.text if isinstance(msg.text, str) else msg.text.decode()
+        chunk_id = getattr(msg, "id", 0)
+        if chunk_id and chunk_id in self._chunks:  # a long text's next chunk
+            t, sev, head = self.texts[self._chunks[chunk_id]]
+            self.texts[self._chunks[chunk_id]] = (t, sev, head + text)
+            return
+        if chunk_id:
+            self._chunks[chunk_id] = len(self.texts)
+        self.texts.append((time.monotonic(), int(msg.severity), text))
+
+
+@pytest.fixture
+async def flight(tmp_path, ground_station_for, request):
+    policy = getattr(request, "param", "defer")
+    plan = demo_plan()
+    sim = SimVehicle(SimConfig(profile="copter", home=plan.home))
+    sim.set_param("FENCE_TYPE", 5)
+    sim.flight.time_scale = 5.0
+    await sim.start(f"udpin:127.0.0.1:{free_udp_port()}")
+    stop = asyncio.Event()
+    task = None
+    try:
+        gs = await ground_station_for(sim)
+        await gs.upload_fence(plan.fence)
+        await gs.upload_mission(plan.mission)
+        cfg = fast_config(f"udpout:127.0.0.1:{sim.address[1]}", tmp_path / "backups")
+        cfg = replace(cfg, inflight=replace(cfg.inflight, policy=policy))
+        service = Service(cfg)
+        task = asyncio.create_task(service.run(stop))
+        await wait_for(lambda: len(service.passes) == 1)
+        assert service.passes[0].status is PassStatus.UPLOADED
+        f = Flight(sim, service, gs, task, stop)
+        assert sim.flight.arm() == mavlink.MAV_RESULT_ACCEPTED
+        assert sim.flight.mission_start() == mavlink.MAV_RESULT_ACCEPTED
+        yield f
+    finally:
+        stop.set()
+        if task is not None:
+            await asyncio.wait_for(task, 10)
+        await sim.stop()
+
+
+def mid_leg(sim: SimVehicle, clear_m: float) -> bool:
+    """At least `clear_m` from the waypoints before and after the vehicle."""
+    pts = polyline_enu(sim.mission, sim.home)
+    here = (sim.state.east_m, sim.state.north_m)
+    k = next((i for i, (seq, _) in enumerate(pts) if seq == sim.current_seq), None)
+    if k is None or k == 0:
+        return False
+    return all(math.dist(here, pts[j][1][:2]) > clear_m for j in (k - 1, k))
+
+
+def operator_item(plan, seq: int) -> MissionItem:
+    return plan.mission[seq]
+
+
+async def change_fence_in_flight(f: Flight, new_zone: MissionItem) -> tuple[float, list[MissionItem], int]:
+    """Upload the demo fence plus `new_zone` from the ground station; (time the upload ended, mission
+    before, current seq before)."""
+    plan = demo_plan()
+    before = f.sim.mission
+    seq = f.sim.current_seq
+    await f.gs.upload_fence(list(plan.fence) + [new_zone])
+    return time.monotonic(), before, seq
+
+
+@pytest.mark.parametrize("flight", ["defer"], indirect=True)
+async def test_defer_uploads_nothing_in_flight_and_replans_once_landed(flight: Flight):
+    f, plan = flight, demo_plan()
+    sim, service = f.sim, f.service
+    await wait_for(lambda: sim.current_seq >= 6 and sim.state.up_m > 50, 60)
+    restarts = len(sim.flight.restarts)
+    # a circle on a lane still to be flown (the fifth, items 12 -> 13 of the operator's mission)
+    zone = circle_between(operator_item(plan, 12), operator_item(plan, 13))
+    t0, before, seq0 = await change_fence_in_flight(f, zone)
+    await wait_for(lambda: len(service.passes) >= 2)
+    deferred = service.passes[1]
+    reaction_s = time.monotonic() - t0
+    assert deferred.status is PassStatus.DEFERRED, deferred.report.log
+    assert deferred.report.severity == report.WARNING
+    assert deferred.report.text == "geoplan: fence changed in flight: replan deferred until landed/disarmed"
+    await wait_for(lambda: any("deferred until landed" in t for _, _, t in f.texts), 5)
+    await asyncio.sleep(3.0)  # several polls while still flying: nothing more happens
+    assert len(service.passes) == 2, [p.report.log for p in service.passes]
+    assert sim.mission == before, "the mission was touched in flight"
+    assert len(sim.flight.restarts) == restarts, "the current command was restarted"
+    assert sim.current_seq >= seq0 and sim.flight.armed
+    print(f"defer: fence change to DEFERRED STATUSTEXT {reaction_s:.2f} s; item {seq0} -> {sim.current_seq}")
+
+    # landed and disarmed: the deferred replan runs by itself, around the new circle
+    sim.flight.land_here()
+    assert sim.flight.disarm() == mavlink.MAV_RESULT_ACCEPTED
+    t1 = time.monotonic()
+    await wait_for(lambda: len(service.passes) >= 3, 20)
+    replan = service.passes[2]
+    print(f"defer: disarm to replan uploaded {time.monotonic() - t1:.2f} s")
+    assert replan.status is PassStatus.UPLOADED, replan.report.log
+    e, n = horizontal_to_enu(zone.lat_deg, zone.lon_deg, plan.home)
+    circle = Point(float(e), float(n)).buffer(40.0, quad_segs=128)
+    pts = [p for _, p in polyline_enu(sim.mission, plan.home)]
+    closest = min(LineString([a[:2], b[:2]]).distance(circle) for a, b in zip(pts, pts[1:]) if a[:2] != b[:2])
+    assert closest >= 5.0 - 0.05
+    assert service.memory.deferred is None
+
+
+@pytest.mark.parametrize("flight", ["refuse"], indirect=True)
+async def test_refuse_uploads_nothing_while_armed_and_waits_for_the_operator(flight: Flight):
+    f, plan = flight, demo_plan()
+    sim, service = f.sim, f.service
+    await wait_for(lambda: sim.current_seq >= 6, 60)
+    zone = circle_between(operator_item(plan, 12), operator_item(plan, 13))
+    _, before, _ = await change_fence_in_flight(f, zone)
+    await wait_for(lambda: len(service.passes) >= 2)
+    refused = service.passes[1]
+    assert refused.status is PassStatus.REFUSED, refused.report.log
+    assert refused.report.text == "geoplan: fence changed while armed: not uploaded"
+    assert refused.report.severity == report.WARNING
+    await wait_for(lambda: any("while armed" in t for _, _, t in f.texts), 5)
+    sim.flight.land_here()
+    assert sim.flight.disarm() == mavlink.MAV_RESULT_ACCEPTED
+    await asyncio.sleep(3.0)
+    assert len(service.passes) == 2, "refuse replanned by itself"
+    assert sim.mission == before
+
+
+@pytest.mark.parametrize("flight", ["defer", "refuse"], indirect=True)
+async def test_vehicle_inside_a_zone_margin_gets_no_upload_and_a_critical_statustext(flight: Flight):
+    f = flight
+    sim, service = f.sim, f.service
+    await wait_for(lambda: sim.current_seq >= 3 and sim.state.up_m > 50 and mid_leg(sim, 120.0), 60)
+    assert sim.flight.set_mode(COPTER_LOITER) == mavlink.MAV_RESULT_ACCEPTED  # holds where it is
+    await asyncio.sleep(0.5)
+    lat, lon, _ = sim.position()
+    # a 40 m circle whose edge is 3 m from the vehicle: the vehicle is inside its 5 m margin
+    e, n = horizontal_to_enu(lat, lon, sim.home)
+    c_lat, c_lon, _ = enu_to_geodetic(float(e) + 43.0, float(n), 0.0, sim.home)
+    zone = MissionItem(
+        0, 5004, frame=0, params=(40.0, 0, 0, 0), lat_deg=float(c_lat), lon_deg=float(c_lon), mission_type=1
+    )
+    _, before, _ = await change_fence_in_flight(f, zone)
+    await wait_for(lambda: len(service.passes) >= 2)
+    held = service.passes[1]
+    assert held.report.severity == report.CRITICAL, held.report.log
+    assert "circle" in held.report.text.lower() and "no plan uploaded" in held.report.text
+    await wait_for(lambda: any(sev == report.CRITICAL for _, sev, _ in f.texts), 5)
+    assert sim.mission == before
