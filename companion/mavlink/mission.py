@@ -15,6 +15,24 @@ Two ArduPilot habits shape it:
 
 A transfer is cancellable: cancelling the awaiting task sends
 MISSION_ACK(OPERATION_CANCELLED) to the vehicle and leaves no task behind.
+Any other failure (a timeout, a refusal, a spoofed message detected) sends
+the same cancel, so no transfer is ever left open on the vehicle (an open
+one makes ArduPilot deny the next upload).
+
+Only messages that belong to the transfer in progress count:
+
+- from the autopilot's system and component, addressed to our system (a
+  broadcast target does not count) and of the transfer's mission_type;
+- upload: a MISSION_REQUEST for a seq of this plan (answered in any order),
+  a final ACCEPTED only once every item was requested (an ACCEPTED after a
+  skip ahead to the last item is not the end);
+- download: the item for the seq just requested; a second MISSION_COUNT
+  with a different count fails the download (someone else answers for the
+  vehicle), as does a count past the protocol's 0..65535.
+
+An impostor that copies the autopilot's ids can still race it (only MAVLink
+signing stops that); such a transfer fails cleanly or is caught by the
+read-back of `companion.transfer.verified`, never taken as is.
 """
 
 from __future__ import annotations
@@ -114,16 +132,21 @@ class MissionClient:
         self._lock = asyncio.Lock()
         self._from_vehicle = from_system(autopilot.system_id, autopilot.component_id)
         self._to_us = addressed_to(link)
+        self.ignored = 0  # messages of a transfer's types that did not belong to it (spoofed, stale)
 
     # ---- helpers ----
 
     def _subscribe(self, mission_type: MissionType, *types: str):
         def match(msg: Message) -> bool:
-            return (
+            ok = (
                 self._from_vehicle(msg)
                 and self._to_us(msg)
+                and getattr(msg, "target_system", 0) == self.link.system_id
                 and int(getattr(msg, "mission_type", 0)) == int(mission_type)
             )
+            if not ok:
+                self.ignored += 1
+            return ok
 
         return self.link.subscribe(*types, predicate=match)
 
@@ -158,6 +181,10 @@ class MissionClient:
         except asyncio.CancelledError:
             self._cancel(mission_type)
             raise
+        except MissionError as exc:
+            if exc.result is not MissionResult.CANCELLED:  # the vehicle's own cancel closed it already
+                self._cancel(mission_type)
+            raise
 
     async def _download(self, mission_type: MissionType, progress: Progress | None) -> Download:
         mt = int(mission_type)
@@ -174,6 +201,10 @@ class MissionClient:
                 "no MISSION_COUNT",
             )
             count = int(count_msg.count)
+            if not 0 <= count <= 65535:
+                raise MissionError(
+                    MissionResult.INVALID, f"MISSION_COUNT {count} is out of range", mission_type
+                )
             opaque_id = extensions.read(count_msg, extensions.COUNT_OPAQUE_ID)
             items: dict[int, MissionItem] = {}
             for seq in range(count):
@@ -183,12 +214,30 @@ class MissionClient:
                     msg = await self._await(
                         sub,
                         mission_type,
-                        ("MISSION_ITEM_INT", "MISSION_ITEM"),
+                        ("MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_COUNT"),
                         functools.partial(self.link.send, request),
                         f"no item {seq} of {count}",
                     )
-                    if 0 <= msg.seq < count and msg.seq not in items:
-                        items[int(msg.seq)] = MissionItem.from_msg(msg)
+                    if msg.get_type() == "MISSION_COUNT":
+                        if int(msg.count) != count:
+                            raise MissionError(
+                                MissionResult.INVALID,
+                                f"two MISSION_COUNTs ({count} and {int(msg.count)}) in one download: "
+                                "another system answers for the vehicle",
+                                mission_type,
+                            )
+                        continue  # a repeat of the count (our request list was resent)
+                    got = int(msg.seq)
+                    if got == seq:
+                        items[seq] = MissionItem.from_msg(msg)
+                    elif got in items and not items[got].same_as(MissionItem.from_msg(msg)):
+                        raise MissionError(
+                            MissionResult.INVALID,
+                            f"two different items {got} in one download: another system answers for the vehicle",
+                            mission_type,
+                        )
+                    else:
+                        self.ignored += 1  # not the item requested: a late repeat, or not the vehicle's
                 if progress is not None:
                     progress(seq + 1, count)
             self.link.send(self.link.mav.mission_ack_encode(*self._target, mavlink.MAV_MISSION_ACCEPTED, mt))
@@ -248,6 +297,7 @@ class MissionClient:
             self.link.send(count_msg)
             last_sent: Message = count_msg
             highest = -1
+            requested: set[int] = set()  # the upload is complete only once every item was asked for
             tries = 0
             saw_invalid_sequence = False
             while True:
@@ -258,7 +308,7 @@ class MissionClient:
                     if tries <= cfg.retries:
                         self.link.send(last_sent)
                         continue
-                    if highest == n - 1 and cfg.verify_lost_ack:
+                    if len(requested) == n and cfg.verify_lost_ack:
                         return await self._verify(plan, mission_type)
                     echoes = (
                         " (the vehicle answered repeats with INVALID_SEQUENCE)"
@@ -274,18 +324,20 @@ class MissionClient:
                 if kind in ("MISSION_REQUEST", "MISSION_REQUEST_INT"):
                     seq = int(msg.seq)
                     if not 0 <= seq < n:
+                        self.ignored += 1
                         continue
                     last_sent = plan[seq].to_msg(*self._target)
                     self.link.send(last_sent)
-                    if seq > highest:
-                        highest, tries = seq, 0
+                    if seq not in requested:
+                        requested.add(seq)
+                        highest, tries = max(highest, seq), 0
                         if progress is not None:
                             progress(seq + 1, n)
                     continue
                 # MISSION_ACK
                 code = int(msg.type)
                 if code == mavlink.MAV_MISSION_ACCEPTED:
-                    if highest == n - 1:
+                    if len(requested) == n:
                         return extensions.read(msg, extensions.ACK_OPAQUE_ID)
                     continue  # a late ack of an earlier transfer
                 if code == mavlink.MAV_MISSION_INVALID_SEQUENCE:
