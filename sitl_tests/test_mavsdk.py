@@ -9,6 +9,7 @@ import pytest
 mavsdk = pytest.importorskip("mavsdk")
 
 import plans_fixtures as pf  # noqa: E402
+from conftest import free_port  # noqa: E402
 from mavsdk.asyncio import Configuration, Mavsdk  # noqa: E402
 from mavsdk.asyncio.plugins.mission_raw import MissionItem as RawItem  # noqa: E402
 from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
@@ -17,7 +18,6 @@ from mavsdk.component_type import ComponentType  # noqa: E402
 
 from companion.mavlink.mission import MissionType  # noqa: E402
 from companion.sim import SimConfig  # noqa: E402
-from conftest import free_port  # noqa: E402
 
 
 def _raw(item, mission_type: int) -> RawItem:
