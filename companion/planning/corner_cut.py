@@ -13,7 +13,8 @@ of 15 to 135 degrees, docs/limits.md "Corners as flown"):
   sharper turns are flown slower and cut less): the buffer is that radius.
 - ArduPlane (L1): 0.3 of its L1 distance, see `plane_buffer_m`; its planned
   waypoints carry the acceptance radius of their turn (`with_turn_acceptance`).
-- PX4: the acceptance radius NAV_ACC_RAD until measured otherwise.
+- PX4 multicopter (trajectory generator, NAV_ACC_RAD): see `px4_multicopter_buffer_m`.
+- PX4 fixed wing (NPFG): see `px4_fixed_wing_buffer_m`.
 """
 
 from __future__ import annotations
@@ -53,8 +54,42 @@ def corner_buffer_m(kind: VehicleKind, params: Mapping[str, float], speed_ms: fl
         return copter_buffer_m(params)
     if kind is VehicleKind.ARDUPLANE:
         return plane_buffer_m(params, speed_ms)
+    if kind is VehicleKind.PX4_MULTICOPTER:
+        return px4_multicopter_buffer_m(params)
+    return px4_fixed_wing_buffer_m(params)
+
+
+def px4_multicopter_buffer_m(params: Mapping[str, float]) -> float:
+    """PX4 multicopter: the acceptance radius NAV_ACC_RAD [m] (PX4's default 2 m when absent).
+
+    Measured on the SIH quad X at 10 m/s (bench/px4_flight.py corners): the
+    trajectory slows for every corner and passes within 0.3 m of the vertex
+    at 15..135 degrees; on the survey the track lost 0.2 m against the plan.
+    The cut grows with the distance at which PX4 switches (NAV_ACC_RAD), so
+    the buffer is that distance, which covers the measured cut more than six
+    times over.
+    """
     accept = _param(params, ("NAV_ACC_RAD", 1.0))
     return accept if accept is not None else 2.0
+
+
+PX4_FW_MIN_BUFFER_M = 1.0
+
+
+def px4_fixed_wing_buffer_m(params: Mapping[str, float]) -> float:
+    """PX4 fixed wing: 1 m, or a tenth of NAV_ACC_RAD when that is larger.
+
+    Measured on the SIH airplane at 15 m/s (bench/px4_flight.py corners):
+    NPFG does not round a corner inside its waypoint; it flies through the
+    vertex (inward cut under 0.7 m at every angle from 15 to 135 degrees)
+    and turns after it at its bank-limited radius (18 m, V^2 / (g tan
+    FW_R_LIM)), so the track overshoots outwards, away from the zone the
+    corner goes round, by up to 31 m at 135 degrees. The inward buffer is
+    small; the outward swing is kept inside R1 >= NAV_LOITER_RAD by the
+    planner's corner fixes.
+    """
+    accept = _param(params, ("NAV_ACC_RAD", 1.0))
+    return max(PX4_FW_MIN_BUFFER_M, 0.1 * accept) if accept is not None else PX4_FW_MIN_BUFFER_M
 
 
 PLANE_L1_FRACTION = 0.3  # flown: 23 m outward and 12 m inward at a 90 degree corner with L1 = 79 m

@@ -67,7 +67,10 @@ QUIET_STREAMS = {
     "SYS_STATUS": 2.0,
     "EXTENDED_SYS_STATE": 2.0,
 }
-TRACK_RATE_HZ = {"gcs": 20.0, "onboard": 5.0}  # GLOBAL_POSITION_INT: the flown track, the companion's position
+TRACK_RATE_HZ = {
+    "gcs": 20.0,
+    "onboard": 5.0,
+}  # GLOBAL_POSITION_INT: the flown track, the companion's position
 BOOT_PARAMS = ("MAV_", "SYS_", "SIH_")  # read when PX4 starts: setting one reboots the instance
 M = mavutil.mavlink
 
@@ -203,15 +206,15 @@ class Px4Sitl:
         )
         try:
             self.gcs = self._connect_gcs(timeout_s)
+            self.quiet_streams()
+            if wait_ready or (self.params and not self._params_set):
+                self.wait_ready(timeout_s)  # booted: rcS has set the airframe's parameters
             if not self._params_set:
                 self._params_set = True
                 for name, value in self.params.items():
                     self.set_param(name, value)
                 if any(name.startswith(BOOT_PARAMS) for name in self.params):
                     return self.reboot(wait_ready, timeout_s)
-            self.quiet_streams()
-            if wait_ready:
-                self.wait_ready(timeout_s)
         except BaseException:
             self.stop()
             raise
@@ -260,7 +263,7 @@ class Px4Sitl:
     def set_param(self, name: str, value: float, timeout_s: float = 3.0) -> None:
         """Set and check the echo; an integer parameter keeps its type (read first)."""
         assert self.gcs is not None
-        for _ in range(3):
+        for _ in range(5):  # right after boot an answer can take a while
             self.gcs.mav.param_request_read_send(self.gcs.target_system, 1, name.encode(), -1)
             cur = self.gcs.recv("PARAM_VALUE", timeout_s, where=lambda m: m.param_id == name)
             if cur is not None:
@@ -268,7 +271,7 @@ class Px4Sitl:
         else:
             raise RuntimeError(f"PX4 has no parameter {name}")
         wire = encode(value, cur.param_type, Encoding.BYTEWISE)
-        for _ in range(3):
+        for _ in range(5):
             self.gcs.mav.param_set_send(self.gcs.target_system, 1, name.encode(), wire, cur.param_type)
             echo = self.gcs.recv("PARAM_VALUE", timeout_s, where=lambda m: m.param_id == name)
             if (
