@@ -43,7 +43,7 @@ class Profile:
     custom_mode_auto: int  # ArduPilot's AUTO mode number for this vehicle
 
     def limits(self, values: dict[str, float]) -> Limits:
-        """Speed, turning radius and climb from the current parameter values."""
+        """Speed, turning, acceptance and navigation constants from the current parameter values."""
         if self.mav_type == mavlink.MAV_TYPE_FIXED_WING:
             if "AIRSPEED_CRUISE" in values:
                 speed = float(values["AIRSPEED_CRUISE"])
@@ -52,10 +52,18 @@ class Profile:
                 speed = float(values["TRIM_ARSPD_CM"]) / 100.0
                 roll = math.radians(float(values["LIM_ROLL_CD"]) / 100.0)
             radius = speed**2 / (G * math.tan(roll))
-            climb = float(values.get("TECS_CLMB_MAX", 5.0))
-            sink = float(values.get("TECS_SINK_MAX", 5.0))
-            accept = max(float(values.get("WP_RADIUS", 90)), radius * 0.5)
-            return Limits(speed, radius, climb, sink, accept)
+            return Limits(
+                speed,
+                radius,
+                float(values.get("TECS_CLMB_MAX", 5.0)),
+                float(values.get("TECS_SINK_MAX", 5.0)),
+                float(values.get("WP_RADIUS", 90)),
+                kind="plane",
+                l1_period_s=float(values.get("NAVL1_PERIOD", 17.0)),
+                l1_damping=float(values.get("NAVL1_DAMPING", 0.75)),
+                loiter_radius_m=abs(float(values.get("WP_LOITER_RAD", 60))),
+                roll_limit_rad=roll,
+            )
         speed = float(values["WPNAV_SPEED"]) / 100.0
         accel = float(values["WPNAV_ACCEL"]) / 100.0
         radius = speed**2 / accel
@@ -65,6 +73,8 @@ class Profile:
             float(values.get("WPNAV_SPEED_UP", 250)) / 100.0,
             float(values.get("WPNAV_SPEED_DN", 150)) / 100.0,
             float(values["WPNAV_RADIUS"]) / 100.0,
+            kind="copter",
+            accel_mps2=accel,
         )
 
 
@@ -85,6 +95,8 @@ PLANE = Profile(
             ("TECS_VERT_ACC", 7.0, F),
             ("WP_RADIUS", 90, I16),
             ("WP_LOITER_RAD", 60, I16),
+            ("NAVL1_PERIOD", 17.0, F),
+            ("NAVL1_DAMPING", 0.75, F),
         ]
         + _FENCE
     ),
@@ -108,6 +120,8 @@ PLANE_LEGACY = Profile(  # ArduPlane before 4.5: centidegrees and cm/s
             ("TECS_VERT_ACC", 7.0, F),
             ("WP_RADIUS", 90, I16),
             ("WP_LOITER_RAD", 60, I16),
+            ("NAVL1_PERIOD", 17.0, F),
+            ("NAVL1_DAMPING", 0.75, F),
         ]
         + _FENCE
     ),

@@ -226,20 +226,18 @@ class SimVehicle:
         The mission is read once at the start; the flown track is recorded in
         `self.track` (and returned).
         """
-        limits = self.limits()
-        targets = kinematics.mission_targets(self.mission, self.home)
+        states = kinematics.fly_states(self.mission, self.home, self.limits(), dt, self.state, max_time_s)
         self.auto = True
-        states: list[tuple[kinematics.State, int]] = [(self.state, -1)]
+        flown: list[tuple[kinematics.State, int]] = states[:1]
         try:
-            for seq, target in targets:
+            for state, seq in states[1:]:
+                self.state = state
                 self.current_seq = seq
-                while not kinematics.reached(self.state, target, limits) and self.state.t_s < max_time_s:
-                    self.state = kinematics.step(self.state, target, limits, dt)
-                    states.append((self.state, seq))
-                    await asyncio.sleep(dt / time_scale if time_scale > 0 else 0)
+                flown.append((state, seq))
+                await asyncio.sleep(dt / time_scale if time_scale > 0 else 0)
         finally:
             self.auto = False
-            self.track = kinematics.to_track(states, self.home)
+            self.track = kinematics.to_track(flown, self.home)
         return self.track
 
     # ---- MAVLink ----
@@ -290,7 +288,7 @@ class SimVehicle:
         lat, lon, alt = self.position()
         h = self.config.home
         boot_ms = int((time.monotonic() - self._boot) * 1000) & 0xFFFFFFFF
-        speed = self.limits().speed_mps if self.auto else 0.0
+        speed = self.state.speed_mps if self.auto else 0.0
         if msg_id == mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
             hdg = math.degrees(self.state.heading_rad) % 360
             return mav.global_position_int_encode(
