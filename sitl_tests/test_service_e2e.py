@@ -4,10 +4,12 @@ The result is checked with shapely, not the planner's geometry: every
 segment between consecutive position items keeps the margin from every
 exclusion zone and stays inside the inclusion fence by the margin, every
 non-position item survived in order, the corners at planned waypoints are
-flyable with R1, and the simulated vehicle's flown track keeps the margin
-from every zone: the plane's whole track (its corners' lead points make it
-turn on the planned arcs, companion/flyby.py), the copter's within its
-acceptance radius (it cuts each corner by up to that much).
+flyable with R1, the plane's planned waypoints carry their acceptance radius
+(param2, which ArduPlane honours), and the simulated vehicle, calibrated to
+how real ArduCopter and ArduPlane fly corners (companion/sim/kinematics.py,
+docs/limits.md), flies a track that keeps the margin from every zone: the
+planner's corner buffer covers the copter's rounded corners and the plane's
+cut corners and overshoot.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from shapely.geometry import LineString, Point
 from shapely.geometry import Polygon as ShapelyPolygon
 
 from companion.geo.geodesy import horizontal_to_enu, to_enu
+from companion.mavlink.command_ids import CMD_WAYPOINT
 from companion.service.service import PassStatus, plan_once
 from companion.sim import SimConfig, SimVehicle
 
@@ -47,19 +50,6 @@ def zones_enu(fence, home):
             excl.append(Point(float(e), float(nn)).buffer(it.params[0], quad_segs=256))
         i += 1
     return excl, incl
-
-
-def without_leads(points):
-    """The position items without the fixed wing's lead points: a lead point lies on the incoming line
-    beyond its corner, so the point after it lies on the segment into it (the path doubles back)."""
-    out = []
-    for i, (seq, p) in enumerate(points):
-        if 0 < i < len(points) - 1:
-            a, b = points[i - 1][1][:2], points[i + 1][1][:2]
-            if LineString([a, p[:2]]).distance(Point(b)) < 1e-3 and math.dist(b, p[:2]) > 1e-3:
-                continue
-        out.append((seq, p))
-    return out
 
 
 def track_clearance_m(track_xy, excl, incl):
@@ -142,8 +132,10 @@ async def test_planned_mission_keeps_the_margin_and_flies_clear(profile, tmp_pat
     }
     assert planned_seqs, "nothing was planned around the zones"
     if profile == "plane":
-        assert len(without_leads(points)) < len(points), "the plane's corners have no lead points"
-    points = without_leads(points)
+        accepts = [it.params[1] for it in got[1:] if it.seq in planned_seqs and it.command == CMD_WAYPOINT]
+        assert accepts and all(a >= 1 for a in accepts), (
+            f"the plane's planned waypoints should carry their acceptance radius (param2): {accepts}"
+        )
     xy = [p[:2] for _, p in points]
     for i, (seq, _) in enumerate(points):
         if seq not in planned_seqs:
@@ -178,10 +170,10 @@ async def test_planned_mission_keeps_the_margin_and_flies_clear(profile, tmp_pat
         assert not entered, f"track enters zone {k} at point {entered[0]}"
     assert all(incl[0].contains(Point(p)) for p in xy)
 
-    # ... and keeps the margin: the plane all along its track (it turns where the planned arcs start), the
-    # copter within its acceptance radius (it turns for the next waypoint that far before each one).
-    allowance = 0.0 if profile == "plane" else sim.limits().accept_radius_m
+    # ... and keeps the margin all along: the sim flies corners as the real autopilots do (the copter
+    # rounds them within WPNAV_RADIUS, the plane cuts inside and swings outside them), and the plan's
+    # corner buffer is there for exactly that.
     least = track_clearance_m(xy, excl, incl)
-    assert least >= margin - allowance - TOL_M, (
-        f"{profile}: flown track comes within {least:.2f} m of a zone (margin {margin} m, allowance {allowance} m)"
+    assert least >= margin - TOL_M, (
+        f"{profile}: flown track comes within {least:.2f} m of a zone (margin {margin} m)"
     )
