@@ -206,3 +206,55 @@ async def test_vehicle_inside_a_zone_margin_gets_no_upload_and_a_critical_status
     assert "circle" in held.report.text.lower() and "no plan uploaded" in held.report.text
     await wait_for(lambda: any(sev == report.CRITICAL for _, sev, _ in f.texts), 5)
     assert sim.mission == before
+
+
+@pytest.mark.parametrize("flight", ["replan"], indirect=True)
+async def test_replan_goes_round_a_new_zone_across_the_current_leg_and_resumes(flight: Flight):
+    """A circle appears on the lane being flown, 240 m or more ahead: hold (BRAKE), replan from the held
+    position, upload, set the current item, AUTO again; the track keeps the margin and reaches the
+    lane's end (the operator's item 5)."""
+    f, plan = flight, demo_plan()
+    sim, service = f.sim, f.service
+    sim.flight.time_scale = 10.0
+
+    def on_lane_one() -> bool:
+        return abs(sim.state.north_m - 200.0) < 5.0 and 450.0 < sim.state.east_m < 560.0
+
+    await wait_for(on_lane_one, 90)
+    sim.flight.time_scale = 1.0  # real time while the service reacts: 10 m/s
+    zone = circle_between(operator_item(plan, 3), operator_item(plan, 5))  # x 800 m on the lane
+    e, n = horizontal_to_enu(zone.lat_deg, zone.lon_deg, plan.home)
+    ahead = float(e) - sim.state.east_m
+    t_sim0 = sim.state.t_s
+    t0, before, seq0 = await change_fence_in_flight(f, zone)
+    await wait_for(lambda: len(service.passes) >= 2, 60)
+    t_done = time.monotonic()
+    done = service.passes[1]
+    assert done.status is PassStatus.UPLOADED, done.report.log
+    assert "replanned in flight, resuming at item" in done.report.text
+    resume = int(done.report.text.rsplit(" ", 1)[1])
+    assert sim.current_seq == resume and sim.flight.in_auto and sim.flight.armed
+    restarts = [(t, s) for t, s in sim.flight.restarts if t >= t_sim0]
+    assert restarts and restarts[-1][1] == resume
+    sim.flight.time_scale = 10.0
+    target = operator_item(plan, 5)
+    te, tn = horizontal_to_enu(target.lat_deg, target.lon_deg, plan.home)
+
+    def near_target() -> bool:
+        return math.dist((sim.state.east_m, sim.state.north_m), (float(te), float(tn))) < 3.0
+
+    await wait_for(near_target, 60)
+    circle = Point(float(e), float(n)).buffer(40.0, quad_segs=128)
+    after = [p for p in sim.flight.track if p.t_s >= t_sim0]
+    xy = [tuple(float(v) for v in horizontal_to_enu(p.lat_deg, p.lon_deg, plan.home)) for p in after]
+    closest = min(circle.exterior.distance(Point(q)) for q in xy)
+    inside = any(circle.contains(Point(q)) for q in xy)
+    at_change = xy[0]
+    print(
+        f"replan: circle {ahead:.0f} m ahead; fence stored to resumed {t_done - t0:.2f} s wall "
+        f"({done.report.log}); closest approach {closest:.1f} m; item {seq0} -> resume {resume}; "
+        f"route: from ({at_change[0]:.0f}, {at_change[1]:.0f}) E/N at the change, held, round the circle, "
+        "lane end reached"
+    )
+    assert not inside and closest >= 5.0 - 1.0
+    assert service.memory.deferred is None

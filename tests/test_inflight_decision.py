@@ -91,3 +91,23 @@ def test_config_policy():
     assert config_from_dict({"inflight": {"policy": "refuse"}}).inflight.policy == "refuse"
     with pytest.raises(ConfigError, match="inflight.policy"):
         config_from_dict({"inflight": {"policy": "fly-on"}})
+
+
+def test_replan_continuation_and_the_vehicle_waypoint():
+    from companion.service.replan import continuation, with_vehicle_waypoint
+
+    src = [
+        MissionItem(0, 16, 0, lat_deg=HOME.lat_deg, lon_deg=HOME.lon_deg),
+        MissionItem(1, 22, 3, alt_m=50),
+        MissionItem(2, 16, 3, lat_deg=-35.36, lon_deg=149.17, alt_m=50),
+        MissionItem(3, 16, 3, lat_deg=-35.35, lon_deg=149.17, alt_m=50),
+        MissionItem(4, 177, 2, params=(3.0, 2.0, 0, 0)),  # DO_JUMP to 3
+    ]
+    seq_map = {0: 0, 1: 1, 2: 4, 3: 7, 4: 8}  # waypoints inserted before 2 and 3
+    assert continuation(src, seq_map, 3) == 2  # an inserted waypoint before item 2
+    assert continuation(src, seq_map, 5) == 3
+    assert continuation(src, seq_map, 9) is None
+    out = with_vehicle_waypoint(src, 3, -35.355, 149.17, 48.0)
+    assert [it.seq for it in out] == list(range(6))
+    assert out[3].command == 16 and out[3].alt_m == 48.0 and out[4].lat_deg == src[3].lat_deg
+    assert out[5].params[0] == 4.0  # the DO_JUMP follows its target

@@ -81,7 +81,7 @@ class WatchConfig:
 class InflightConfig:
     """What a change while the vehicle flies does (companion.service.inflight, docs/deploy.md "In flight")."""
 
-    policy: str = "defer"  # "defer": replan once disarmed or landed; "refuse": never while armed
+    policy: str = "defer"  # "defer": replan once landed; "refuse": never while armed; "replan": in flight
 
 
 @dataclass(frozen=True)
@@ -226,8 +226,8 @@ def validate(cfg: ServiceConfig) -> None:
         raise ConfigError("watch.full_check_every: must be >= 1")
     if cfg.backup.keep < 0:
         raise ConfigError("backup.keep: must be >= 0")
-    if cfg.inflight.policy not in ("defer", "refuse"):
-        raise ConfigError(f'inflight.policy: {cfg.inflight.policy!r} is not "defer" or "refuse"')
+    if cfg.inflight.policy not in ("defer", "refuse", "replan"):
+        raise ConfigError(f'inflight.policy: {cfg.inflight.policy!r} is not "defer", "refuse" or "replan"')
     if cfg.log_level not in ("DEBUG", "INFO", "WARNING", "ERROR"):
         raise ConfigError(f"log_level: {cfg.log_level!r} is not DEBUG, INFO, WARNING or ERROR")
 

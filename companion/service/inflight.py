@@ -9,7 +9,9 @@ Decided just before every upload from a fresh `FlightState` (docs/deploy.md, "In
   to be on the ground) nothing is uploaded, a WARNING says so, and the
   service replans by itself once the vehicle is disarmed or landed;
 - "refuse": while the vehicle is armed nothing is uploaded, a WARNING says
-  so, and nothing is replanned later: the operator uploads again on the ground.
+  so, and nothing is replanned later: the operator uploads again on the ground;
+- "replan": as "defer", except that an ArduCopter in AUTO flying the
+  service's plan is held and replanned from where it is (`companion.service.replan`).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from companion.service import report
 from companion.service.config import ServiceConfig
 from companion.service.flight_state import FlightState
 
-POLICIES = ("defer", "refuse")
+POLICIES = ("defer", "refuse", "replan")
 
 
 class Verdict(Enum):
@@ -38,6 +40,7 @@ class Verdict(Enum):
 class Decision:
     verdict: Verdict
     report: report.Report | None = None  # None with UPLOAD
+    in_zone: bool = False  # the vehicle is inside a zone or its margin
 
 
 def inside_zone(state: FlightState, world: FenceWorld, home: GeoPoint) -> str | None:
@@ -79,13 +82,13 @@ def decide(
     if state.armed and world is not None:
         zone = inside_zone(state, world, home)
         if zone is not None:
-            verdict = Verdict.DEFER if policy == "defer" else Verdict.REFUSE
-            return Decision(verdict, in_zone(zone, state))
+            verdict = Verdict.REFUSE if policy == "refuse" else Verdict.DEFER
+            return Decision(verdict, in_zone(zone, state), in_zone=True)
     if zones_only:
         return Decision(Verdict.UPLOAD)
     if policy == "refuse" and state.armed:
         return Decision(Verdict.REFUSE, refused_armed(what, state))
-    if policy == "defer" and state.airborne:
+    if policy in ("defer", "replan") and state.airborne:  # "replan": `companion.service.replan` acts
         return Decision(Verdict.DEFER, deferred(what, state))
     return Decision(Verdict.UPLOAD)
 

@@ -51,7 +51,7 @@ from companion.planning.corner_cut import corner_buffer_m, with_turn_acceptance
 from companion.planning.leg_planner import LegPlanner, vehicle_limits
 from companion.planning.limits import LimitsError, VehicleKind, VehicleLimits
 from companion.planning.mission import MissionPlanError, PlannedMission, plan_mission
-from companion.service import inflight, report
+from companion.service import inflight, replan, report
 from companion.service.config import ServiceConfig
 from companion.service.flight_state import read_flight_state
 from companion.service.inflight import Verdict
@@ -266,6 +266,7 @@ class _Memory:
     counts: tuple[int, int] | None = None  # (mission, fence) counts as last read
     polls: int = 0
     deferred: str | None = None  # why a replan waits for the vehicle to land or disarm
+    seq_map: dict[int, int] | None = None  # operator's seq -> seq in `ours` (in-flight replan)
 
 
 class Service:
@@ -281,12 +282,7 @@ class Service:
     # ---- one pass ----
 
     async def one_pass(
-        self,
-        conn: Connection,
-        *,
-        dry_run: bool = False,
-        out_plan: str | Path | None = None,
-        why: str = "",
+        self, conn: Connection, *, dry_run: bool = False, out_plan: str | Path | None = None, why: str = ""
     ) -> PassResult:
         """Read, plan, upload verified, report. Never raises for MAVLink, planning or file errors."""
         t0 = time.perf_counter()
@@ -425,7 +421,7 @@ class Service:
         timings["total"] = time.perf_counter() - t0
         stored = list(outcome.stored)
         if outcome.status is UploadStatus.UPLOADED:
-            mem.ours, mem.source = items, source
+            mem.ours, mem.source, mem.seq_map = items, source, planned.mission.seq_map
             status, rep = PassStatus.UPLOADED, report.planned(planned.summary)
         elif outcome.status is UploadStatus.RESTORED:
             status, rep = PassStatus.RESTORED, report.restored(outcome.detail, outcome.backup_path)
@@ -452,6 +448,8 @@ class Service:
             planned.world if planned else inflight.world_of(snap.fence, snap.home, snap.params, self.config)
         )
         d = inflight.decide(state, self.config.inflight.policy, world, snap.home, why, planned is None)
+        if done := await replan.attempt(conn, snap, state, d, self, planned, plan_vehicle):
+            return self._finish(conn, PassResult(PassStatus(done[0]), done[1], done[2], timings_s=timings))
         if d.verdict is Verdict.DEFER:
             self.memory.deferred = why or "mission or fence changed"
         if d.report is None:
