@@ -17,7 +17,9 @@ from __future__ import annotations
 import argparse
 import asyncio
 import os
+import signal
 import sys
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
@@ -65,7 +67,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
+def _default_signals() -> None:
+    """SIGINT raises KeyboardInterrupt, SIGTERM ends the process (`python -m companion` stops at once
+    on either while it loads); `companion run` installs its own handlers on the event loop."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def main(argv: list[str] | None = None) -> int:
+    _default_signals()
     args = parse_args(argv)
     handler: Handler = args.handler
     try:

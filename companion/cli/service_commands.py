@@ -9,8 +9,10 @@ import argparse
 import asyncio
 import json
 import logging
+import os
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -113,8 +115,39 @@ async def run_service(args: argparse.Namespace) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, stop.set)
     logging.getLogger("geoplan.service").info("geoplan service starting on %s", config.connection.url)
-    await Service(config).run(stop)
+    await run_until_stopped(Service(config).run(stop), stop)
     return 0
+
+
+STOP_GRACE_S = 1.2  # after SIGINT/SIGTERM: time for a transfer in progress to finish, then it is cancelled
+
+
+async def run_until_stopped(coro, stop: asyncio.Event, grace_s: float = STOP_GRACE_S) -> None:
+    """Run `coro` until it ends or `stop` is set; then give it `grace_s` to end by itself (the service
+    checks `stop` between steps) and cancel it (a transfer in progress sends MISSION_ACK
+    OPERATION_CANCELLED). A planner still busy in its worker thread does not hold the exit up: the
+    process ends within 2 s of the signal at any moment."""
+    task = asyncio.ensure_future(coro)
+    stopper = asyncio.ensure_future(stop.wait())
+    cancelled = False
+    try:
+        await asyncio.wait({task, stopper}, return_when=asyncio.FIRST_COMPLETED)
+        if not task.done():
+            done, _ = await asyncio.wait({task}, timeout=grace_s)
+            if not done:
+                cancelled = True
+                task.cancel()
+                await asyncio.wait({task}, timeout=0.5)
+        error = task.exception() if task.done() and not task.cancelled() else None
+        if error is not None:
+            raise error
+    finally:
+        stopper.cancel()
+    if cancelled and any(t.name.startswith("asyncio_") for t in threading.enumerate()):
+        # asyncio.run would wait for the planner's worker thread (asyncio.to_thread) to finish
+        logging.getLogger("geoplan.service").info("stopped (the planner's worker thread is abandoned)")
+        logging.shutdown()
+        os._exit(0)
 
 
 async def run_plan_once(args: argparse.Namespace) -> int:
