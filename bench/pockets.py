@@ -54,6 +54,8 @@ def main(argv: list[str] | None = None) -> int:
                 counts[name]["missed enclosure"] += 1
             else:
                 counts[name][f"{'open' if reachable else 'closed'} -> {status}"] += 1
+                if reachable and not result.ok:
+                    print(f"{status} ({name}): {data['name']} after {times[name][-1]:.2f} s: {result.reason}")
             if reachable and result.ok:
                 ratio = result.length / optimum
                 ratios[name].append(ratio)
