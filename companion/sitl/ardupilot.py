@@ -10,10 +10,7 @@ it) and the companion gets SERIAL1.
 
 from __future__ import annotations
 
-import fcntl
 import os
-import shutil
-import socket
 import subprocess
 import tempfile
 import time
@@ -23,6 +20,7 @@ from typing import IO
 
 from pymavlink import mavutil
 
+from companion.sitl import process
 from companion.sitl.ground import GroundStation
 
 ENV_VAR = "GEOPLAN_ARDUPILOT_SITL"
@@ -60,33 +58,14 @@ def missing_reason(vehicle: str, directory: Path | None = None) -> str | None:
     return None
 
 
-def _port_free(port: int) -> bool:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-    return True
-
-
 def claim_instance(first: int = 0, last: int = 60) -> tuple[int, IO[bytes]]:
-    """An instance number whose TCP ports (5760, 5762, 5763 + 10 N) are free, and the lock that holds it.
-
-    The lock (a file in the temporary folder, flock'ed until closed) keeps
-    two processes that start instances at the same moment off each other's ports.
-    """
-    for n in range(first, last):
-        lock = open(Path(tempfile.gettempdir()) / f"geoplan-sitl-instance-{n}.lock", "wb")  # noqa: SIM115 held
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            lock.close()
-            continue
-        if all(_port_free(5760 + 10 * n + k) for k in (0, 2, 3)):
-            return n, lock
-        lock.close()
-    raise RuntimeError(f"no free ArduPilot SITL instance number in {first}..{last - 1}")
+    """An instance number whose TCP ports (5760, 5762, 5763 + 10 N) are free, and the lock that holds it."""
+    return process.claim_instance(
+        "geoplan-sitl-instance",
+        range(first, last),
+        lambda n: all(process.port_free(5760 + 10 * n + k) for k in (0, 2, 3)),
+        "ArduPilot SITL",
+    )
 
 
 @dataclass
@@ -169,7 +148,7 @@ class ArduPilotSitl:
         while time.monotonic() < deadline:
             if self.process is not None and self.process.poll() is not None:
                 raise RuntimeError(f"SITL exited with {self.process.returncode}: see {self.workdir}/sitl.log")
-            if not _port_free(port):  # SITL listens: connect (it takes one client per port)
+            if not process.port_free(port):  # SITL listens: connect (it takes one client per port)
                 break
             time.sleep(0.1)
         return GroundStation(self.serial0, timeout_s)
@@ -186,12 +165,8 @@ class ArduPilotSitl:
             self.command(mavutil.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / rate_hz, wait=False)
 
     def command(self, cmd: int, *params: float, wait: bool = True, timeout_s: float = 5.0) -> int | None:
-        p = list(params) + [0.0] * (7 - len(params))
-        self.gcs.mav.command_long_send(self.gcs.target_system, self.gcs.target_component, cmd, 0, *p)
-        if not wait:
-            return None
-        ack = self.gcs.recv("COMMAND_ACK", timeout_s, where=lambda m: m.command == cmd)
-        return None if ack is None else int(ack.result)
+        """COMMAND_LONG to the autopilot; the COMMAND_ACK result (None: no answer, or not waited for)."""
+        return process.command_long(self.gcs, self.gcs.target_component, cmd, params, wait, timeout_s)
 
     def wait_ekf(self, timeout_s: float = 120.0) -> None:
         """Until EKF3 has an absolute position (EKF_STATUS_REPORT flags 0x3f, not in const-pos mode)."""
@@ -204,21 +179,15 @@ class ArduPilotSitl:
         raise RuntimeError(f"EKF not ready within {timeout_s:g} s (see {self.workdir}/sitl.log)")
 
     def stop(self) -> None:
+        """End the process group, release the instance, remove the folder (unless GEOPLAN_KEEP_SITL)."""
         if self._gcs is not None:
             self._gcs.close()
             self._gcs = None
-        if self.process is not None and self.process.poll() is None:
-            os.killpg(self.process.pid, 15)
-            try:
-                self.process.wait(5)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.process.pid, 9)
-                self.process.wait(5)
+        process.end_process_group(self.process)
         if self._lock is not None:
             self._lock.close()
             self._lock = None
-        if self.workdir is not None and not os.environ.get("GEOPLAN_KEEP_SITL"):
-            shutil.rmtree(self.workdir, ignore_errors=True)
+        process.remove_workdir(self.workdir)
 
     def __enter__(self) -> ArduPilotSitl:
         return self.start()

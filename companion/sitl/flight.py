@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from pymavlink import mavutil
@@ -55,13 +56,17 @@ class Flight:
         return float(self.track[-1, 0] - self.track[0, 0]) if len(self.track) > 1 else 0.0
 
 
-def arm(sitl: ArduPilotSitl, wall_timeout_s: float = 60.0) -> bool:
+class Commands(Protocol):
+    def command(self, cmd: int, *params: float, wait: bool = True, timeout_s: float = ...) -> int | None: ...
+
+
+def arm(sitl: Commands, wall_timeout_s: float = 60.0, pause_s: float = 0.5) -> bool:
     """Arm, retrying while the pre-arm checks still fail (the EKF settles, the fence loads)."""
     deadline = time.monotonic() + wall_timeout_s
     while time.monotonic() < deadline:
         if sitl.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED:
             return True
-        time.sleep(0.5)
+        time.sleep(pause_s)
     return False
 
 

@@ -14,7 +14,6 @@ HEARTBEAT as a GCS, which PX4 needs before it sends STATUSTEXT to a link.
 
 from __future__ import annotations
 
-import fcntl
 import os
 import shutil
 import socket
@@ -28,6 +27,7 @@ from typing import IO
 from pymavlink import mavutil
 
 from companion.mavlink.param_codec import Encoding, decode, encode
+from companion.sitl import process
 from companion.sitl.ground import GroundStation
 
 ENV_VAR = "GEOPLAN_PX4_SITL"
@@ -100,12 +100,7 @@ def missing_reason() -> str | None:
 
 
 def _udp_free(port: int) -> bool:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-    return True
+    return process.port_free(port, socket.SOCK_DGRAM)
 
 
 def ports(instance: int) -> dict[str, int]:
@@ -127,17 +122,12 @@ def claim_instance(first: int = 0, last: int = 10) -> tuple[int, IO[bytes]]:
     (geoplan-px4-instance-N.lock in the temporary folder, flock'ed until closed) keeps two
     processes starting instances at the same moment off each other's ports.
     """
-    for n in range(first, last):
-        lock = open(Path(tempfile.gettempdir()) / f"geoplan-px4-instance-{n}.lock", "wb")  # noqa: SIM115 held
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            lock.close()
-            continue
-        if all(_udp_free(p) for p in ports(n).values()):
-            return n, lock
-        lock.close()
-    raise RuntimeError(f"no free PX4 SITL instance number in {first}..{last - 1}")
+    return process.claim_instance(
+        "geoplan-px4-instance",
+        range(first, last),
+        lambda n: all(_udp_free(p) for p in ports(n).values()),
+        "PX4 SITL",
+    )
 
 
 @dataclass
@@ -233,14 +223,9 @@ class Px4Sitl:
     # ---- talking to it as a ground station ----
 
     def command(self, cmd: int, *params: float, wait: bool = True, timeout_s: float = 3.0) -> int | None:
-        """COMMAND_LONG; the COMMAND_ACK result (None: no answer, or not waited for)."""
+        """COMMAND_LONG to the autopilot; the COMMAND_ACK result (None: no answer, or not waited for)."""
         assert self.gcs is not None
-        p = list(params) + [0.0] * (7 - len(params))
-        self.gcs.mav.command_long_send(self.gcs.target_system, 1, cmd, 0, *p)
-        if not wait:
-            return None
-        ack = self.gcs.recv("COMMAND_ACK", timeout_s, where=lambda m: m.command == cmd)
-        return None if ack is None else int(ack.result)
+        return process.command_long(self.gcs, 1, cmd, params, wait, timeout_s)
 
     def request_streams(self, rate_hz: float = 10.0) -> None:
         for msg_id in (
@@ -344,13 +329,7 @@ class Px4Sitl:
         if self.gcs is not None:
             self.gcs.close()
             self.gcs = None
-        if self.process is not None and self.process.poll() is None:
-            os.killpg(self.process.pid, 15)
-            try:
-                self.process.wait(5)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.process.pid, 9)
-                self.process.wait(5)
+        process.end_process_group(self.process)
         if self._log is not None:
             self._log.close()
             self._log = None
@@ -361,8 +340,7 @@ class Px4Sitl:
         if self._lock is not None:
             self._lock.close()
             self._lock = None
-        if self.workdir is not None and not os.environ.get("GEOPLAN_KEEP_SITL"):
-            shutil.rmtree(self.workdir, ignore_errors=True)
+        process.remove_workdir(self.workdir)
         self.workdir = None
 
     def __enter__(self) -> Px4Sitl:

@@ -20,7 +20,7 @@ import time
 import numpy as np
 from pymavlink import mavutil
 
-from companion.sitl.flight import Flight
+from companion.sitl.flight import Flight, arm
 from companion.sitl.px4 import Px4Sitl
 
 M = mavutil.mavlink
@@ -48,15 +48,6 @@ def mode_name(custom_mode: int) -> str:
     return f"{name}.{SUB_MODES.get(sub, sub)}" if main == AUTO else name
 
 
-def arm(sitl: Px4Sitl, wall_timeout_s: float = 30.0) -> bool:
-    deadline = time.monotonic() + wall_timeout_s
-    while time.monotonic() < deadline:
-        if sitl.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED:
-            return True
-        time.sleep(0.3)
-    return False
-
-
 def fly_mission(
     sitl: Px4Sitl,
     last_seq: int,
@@ -74,7 +65,7 @@ def fly_mission(
     gcs = sitl.gcs
     assert gcs is not None
     flight = Flight(track=np.zeros((0, 6)))
-    flight.armed = arm(sitl)
+    flight.armed = arm(sitl, wall_timeout_s=30.0, pause_s=0.3)
     if not flight.armed:
         return flight
     start = sitl.command(M.MAV_CMD_MISSION_START, 0, 0)
