@@ -51,7 +51,7 @@ from companion.planning.corner_cut import corner_buffer_m, with_turn_acceptance
 from companion.planning.leg_planner import LegPlanner, vehicle_limits
 from companion.planning.limits import LimitsError, VehicleKind, VehicleLimits
 from companion.planning.mission import MissionPlanError, PlannedMission, plan_mission
-from companion.service import inflight, replan, report
+from companion.service import inflight, own_uploads, replan, report
 from companion.service.config import ServiceConfig
 from companion.service.flight_state import read_flight_state
 from companion.service.inflight import Verdict
@@ -267,24 +267,7 @@ class _Memory:
     polls: int = 0
     deferred: str | None = None  # why a replan waits for the vehicle to land or disarm
     seq_map: dict[int, int] | None = None  # operator's seq -> seq in `ours` (in-flight replan)
-    uploads: list[tuple[list[MissionItem], list[MissionItem]]] = field(default_factory=list)  # (ours, source)
-
-    def remember_upload(self, items: list[MissionItem], source: list[MissionItem]) -> None:
-        """Our upload's content and the operator's mission it was planned from (the last 8)."""
-        self.uploads = [*self.uploads[-7:], (list(items), list(source))]
-
-    def own_upload(self, mission: list[MissionItem], autopilot: Autopilot) -> list[MissionItem] | None:
-        """The operator's mission behind `mission` when `mission` is one of our uploads (by content)."""
-        if (
-            self.ours is not None
-            and self.source is not None
-            and plans_equal(self.ours, mission, MissionType.MISSION, autopilot)
-        ):
-            return self.source
-        for items, source in reversed(self.uploads):
-            if plans_equal(items, mission, MissionType.MISSION, autopilot):
-                return source
-        return None
+    uploads: list[tuple[list[MissionItem], list[MissionItem]]] = field(default_factory=list)  # own_uploads
 
 
 class Service:
@@ -314,18 +297,10 @@ class Service:
             )
         timings["read"] = time.perf_counter() - t0
         mem = self.memory
-        mine = mem.own_upload(snap.mission, snap.autopilot)
-        ours = mine is not None
-        if not ours and not await self._confirmed(conn, snap):
-            return self._finish(
-                conn,
-                PassResult(
-                    PassStatus.LINK_ERROR,
-                    report.link_error(
-                        "two reads of the mission differ (a lossy or spoofed link): kept what we had"
-                    ),
-                ),
-            )
+        ours = (mine := own_uploads.source_of(mem, snap.mission, snap.autopilot)) is not None
+        if not ours and not await own_uploads.confirmed(conn, mem.seen_mission, snap):
+            why_not = report.link_error(own_uploads.UNCONFIRMED)  # one bad read replaces nothing
+            return self._finish(conn, PassResult(PassStatus.LINK_ERROR, why_not))
         source = mine if mine is not None else snap.mission_with_home
         mem.seen_mission, mem.seen_fence = list(snap.mission), list(snap.fence)
         mem.mission_id, mem.fence_id = snap.mission_id, snap.fence_id
@@ -423,7 +398,7 @@ class Service:
         if held is not None:
             return held
         t1 = time.perf_counter()
-        mem.remember_upload(items, source)  # even a failed upload may be what the vehicle now holds
+        own_uploads.remember(mem, items, source)
         try:
             outcome = await upload_verified(
                 conn.mission,
@@ -486,20 +461,6 @@ class Service:
         status = PassStatus.DEFERRED if d.verdict is Verdict.DEFER else PassStatus.REFUSED
         return self._finish(conn, PassResult(status, d.report, planned, timings_s=timings))
 
-    async def _confirmed(self, conn: Connection, snap: Snapshot) -> bool:
-        """A mission that is not what we last saw is taken as the operator's only when a second read
-        returns the same: one bad read (loss, a spoofed MISSION_COUNT) never replaces it."""
-        mem = self.memory
-        if mem.seen_mission is not None and plans_equal(
-            mem.seen_mission, snap.mission, MissionType.MISSION, snap.autopilot
-        ):
-            return True
-        try:
-            again = await conn.mission.download_with_id(MissionType.MISSION)
-        except LinkError:
-            return False
-        return plans_equal(snap.mission, again.items, MissionType.MISSION, snap.autopilot)
-
     def _finish(self, conn: Connection, result: PassResult) -> PassResult:
         rep = result.report
         level = {report.INFO: logging.INFO, report.NOTICE: logging.INFO, report.WARNING: logging.WARNING}.get(
@@ -550,9 +511,8 @@ class Service:
         if suspect_fence:
             got = await conn.mission.download_with_id(MissionType.FENCE)
             if mem.seen_fence is None or not plans_equal(mem.seen_fence, got.items, MissionType.FENCE):
-                reasons.append("new fence")  # its id is remembered by the pass that reads it whole
-            else:
-                mem.fence_id = got.opaque_id
+                reasons.append("new fence")
+            mem.fence_id = mem.fence_id if reasons else got.opaque_id  # a new fence's: the pass that reads it
         if suspect_mission:
             got = await conn.mission.download_with_id(MissionType.MISSION)
             if mem.seen_mission is None or not plans_equal(
