@@ -258,3 +258,25 @@ async def test_replan_goes_round_a_new_zone_across_the_current_leg_and_resumes(f
     )
     assert not inside and closest >= 5.0 - 1.0
     assert service.memory.deferred is None
+
+
+@pytest.mark.parametrize("flight", ["replan"], indirect=True)
+async def test_replan_that_cannot_set_the_current_item_leaves_the_copter_held(flight: Flight):
+    """DO_SET_MISSION_CURRENT refused after the upload: BRAKE again, CRITICAL, the new mission not flown."""
+    f, plan = flight, demo_plan()
+    sim, service = f.sim, f.service
+    sim.flight.time_scale = 10.0
+    await wait_for(lambda: abs(sim.state.north_m - 200.0) < 5.0 and 450.0 < sim.state.east_m < 560.0, 90)
+    sim.flight.time_scale = 1.0
+    sim.flight.deny.add(mavlink.MAV_CMD_DO_SET_MISSION_CURRENT)
+    await change_fence_in_flight(f, circle_between(operator_item(plan, 3), operator_item(plan, 5)))
+    await wait_for(lambda: len(service.passes) >= 2, 60)
+    failed = service.passes[1]
+    assert failed.status is PassStatus.FAILED, failed.report.log
+    assert failed.report.severity == report.CRITICAL
+    assert failed.report.text == "geoplan: IN-FLIGHT REPLAN FAILED: holding (BRAKE)"
+    await wait_for(lambda: any(sev == report.CRITICAL for _, sev, _ in f.texts), 5)
+    held = (sim.state.east_m, sim.state.north_m)
+    await asyncio.sleep(1.5)
+    assert sim.flight.custom_mode == 17 and sim.flight.armed and not sim.auto  # BRAKE, still in the air
+    assert (sim.state.east_m, sim.state.north_m) == held

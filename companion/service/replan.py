@@ -35,8 +35,10 @@ from companion.mavlink.connection import Connection
 from companion.mavlink.errors import LinkError
 from companion.mavlink.heartbeat import Autopilot, Flavour
 from companion.mavlink.items import MissionItem
+from companion.mavlink.mission import MissionType
 from companion.service import inflight, report
 from companion.service.flight_state import COPTER_AUTO, FlightState, is_plane, read_flight_state
+from companion.transfer.compare import plans_equal
 from companion.transfer.verified import UploadStatus, upload_verified
 
 log = logging.getLogger("geoplan.service")
@@ -151,6 +153,8 @@ async def attempt(
         return None
     if not can_replan(state, conn.autopilot, memory.seq_map) or memory.source is None:
         return None
+    if memory.ours is None or not plans_equal(memory.ours, snap.mission, MissionType.MISSION, snap.autopilot):
+        return None  # the vehicle flies a mission that is not our plan: its items mean nothing to seq_map
     t0 = time.monotonic()
     ok, rep, got = await _run(conn, snap, memory, config, lambda src: plan_vehicle(snap, config, src), t0)
     return ("uploaded" if ok else "failed"), rep, got or planned

@@ -70,6 +70,7 @@ class FlightModes:
         self.armed = False
         self.custom_mode = 0
         self.send_extended_sys_state = True  # False: as an autopilot that does not send it
+        self.deny: set[int] = set()  # commands answered MAV_RESULT_DENIED (a test's fault switch)
         self.track: list[kinematics.TrackPoint] = []  # every state flown in AUTO, in order
         self.restarts: list[tuple[float, int]] = []  # (sim time, seq) each time a command was (re)started
         self.landed_seq: int | None = None
@@ -111,6 +112,8 @@ class FlightModes:
     def on_command(self, msg: Message) -> int | None:
         """The MAV_RESULT for a command handled here, None for any other command."""
         cmd = msg.command
+        if cmd in self.deny:
+            return mavlink.MAV_RESULT_DENIED
         if cmd == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
             return self.arm() if msg.param1 >= 0.5 else self.disarm(force=round(msg.param2) == FORCE_DISARM)
         if cmd == mavlink.MAV_CMD_DO_SET_MODE:
