@@ -1,0 +1,146 @@
+"""Soak: the service against the simulated copter, a fence change every `--interval` s for `--minutes`.
+
+    .venv/bin/python bench/soak.py [--minutes 10] [--interval 20] [--loss 0.1] [--both]
+
+The fence alternates between the demo survey's and the same with one more exclusion circle across
+a survey lane (as a ground station would upload it). Prints, per run (clean link, and with `--loss`
+packet loss each way when `--both`): fence changes, changes replanned (a pass after the change
+ending with the planned mission on the vehicle), passes, verified uploads, replans of its own
+upload (passes beyond one per change with no change behind them), restored / failed uploads,
+link errors, and RSS and open file-descriptor growth over the run (first minute excluded: imports
+and caches).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import logging
+import os
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sitl_tests"))
+
+from service_fixtures import demo_plan, fast_config, free_udp_port  # noqa: E402
+
+from companion.mavlink.items import MissionItem  # noqa: E402
+from companion.mavlink.mission import MissionType  # noqa: E402
+from companion.service.service import PassStatus, Service  # noqa: E402
+from companion.sim import SimConfig, SimVehicle  # noqa: E402
+from companion.transfer.compare import plans_equal  # noqa: E402
+
+
+def rss_mb() -> float:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def fds() -> int:
+    return len(os.listdir("/proc/self/fd"))
+
+
+def _fences():
+    plan = demo_plan()
+    m3, m5 = plan.mission[3], plan.mission[5]
+    circle = MissionItem(
+        0, 5004, frame=0, params=(40.0, 0, 0, 0),
+        lat_deg=(m3.lat_deg + m5.lat_deg) / 2, lon_deg=(m3.lon_deg + m5.lon_deg) / 2, mission_type=1,
+    )  # fmt: skip
+    return plan, [list(plan.fence), [*plan.fence, circle]]
+
+
+async def soak(minutes: float, interval_s: float, loss: float) -> dict[str, float]:
+    plan, fences = _fences()
+    sim = SimVehicle(SimConfig(profile="copter", home=plan.home, seed=1))
+    sim.set_param("FENCE_TYPE", 5)
+    await sim.start(f"udpin:127.0.0.1:{free_udp_port()}")
+    sim.set_plan(MissionType.FENCE, fences[0])
+    sim.set_plan(MissionType.MISSION, plan.mission)
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = fast_config(f"udpout:127.0.0.1:{sim.address[1]}", Path(tmp) / "backups")
+        cfg = replace(cfg, backup=replace(cfg.backup, keep=5), watch=replace(cfg.watch, poll_interval_s=1.0))
+        service = Service(cfg)
+        stop = asyncio.Event()
+        task = asyncio.create_task(service.run(stop))
+        t_end = time.monotonic() + minutes * 60
+        changes = replanned = own_replans = 0
+        rss0 = fd0 = None
+        t_start = time.monotonic()
+        try:
+            async with asyncio.timeout(120):
+                while not service.passes:
+                    await asyncio.sleep(0.1)
+            sim.faults.drop_in = sim.faults.drop_out = loss
+            k = 0
+            while time.monotonic() < t_end:
+                if rss0 is None and time.monotonic() - t_start > 60:
+                    rss0, fd0 = rss_mb(), fds()
+                k += 1
+                before = len(service.passes)
+                sim.set_plan(MissionType.FENCE, fences[k % 2])  # the ground station's new fence
+                changes += 1
+                await asyncio.sleep(min(interval_s, max(0.0, t_end - time.monotonic())))
+                window = service.passes[before:]
+                ok = [p for p in window if p.status is PassStatus.UPLOADED]
+                if ok and ok[-1].planned is not None and plans_equal(
+                    ok[-1].planned.items_for(service.connection.autopilot) if service.connection else [],
+                    sim.mission, MissionType.MISSION, service.connection.autopilot if service.connection else None,
+                ):  # fmt: skip
+                    replanned += 1
+                # passes after the first good one of this change, with nothing new behind them
+                first_ok = next((i for i, p in enumerate(window) if p.status is PassStatus.UPLOADED), None)
+                if first_ok is not None:
+                    own_replans += sum(1 for p in window[first_ok + 1 :] if p.status is PassStatus.UPLOADED)
+        finally:
+            stop.set()
+            await asyncio.wait_for(task, 30)
+            await sim.stop()
+        statuses = [p.status for p in service.passes]
+        if rss0 is None:
+            rss0, fd0 = rss_mb(), fds()
+        return {
+            "minutes": minutes,
+            "loss": loss,
+            "fence changes": changes,
+            "changes replanned": replanned,
+            "passes": len(statuses),
+            "verified uploads": sum(1 for p in service.passes if p.upload is not None and p.upload.ok),
+            "replans of its own upload": own_replans,
+            "restored": statuses.count(PassStatus.RESTORED),
+            "failed": statuses.count(PassStatus.FAILED),
+            "link errors": statuses.count(PassStatus.LINK_ERROR),
+            "RSS MB (end)": round(rss_mb(), 1),
+            "RSS growth MB (after the first minute)": round(rss_mb() - rss0, 2),
+            "fd growth": fds() - (fd0 or 0),
+        }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--minutes", type=float, default=10.0)
+    ap.add_argument("--interval", type=float, default=20.0, help="seconds between fence changes")
+    ap.add_argument("--loss", type=float, default=0.1, help="packet loss each way in the lossy run")
+    ap.add_argument("--both", action="store_true", help="a clean run, then a lossy one")
+    args = ap.parse_args()
+    logging.basicConfig(level=logging.ERROR)
+    runs = [0.0, args.loss] if args.both else [args.loss]
+    for loss in runs:
+        figures = asyncio.run(soak(args.minutes, args.interval, loss))
+        print(
+            f"soak, {args.minutes:g} min, a fence change every {args.interval:g} s, loss {loss:.0%} each way:"
+        )
+        for key, value in figures.items():
+            print(f"  {key}: {value}")
+        sys.stdout.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
