@@ -4,8 +4,8 @@
 
 The fence alternates between the demo survey's and the same with one more exclusion circle across
 a survey lane (as a ground station would upload it). Prints, per run (clean link, and with `--loss`
-packet loss each way when `--both`): fence changes, changes replanned (a pass after the change
-ending with the planned mission on the vehicle), passes, verified uploads, replans of its own
+packet loss each way when `--both`): fence changes, changes replanned (verified plans for a fence
+other than the previous plan's; changes that came while a pass ran are merged into the next), passes, verified uploads, replans of its own
 upload (passes beyond one per change with no change behind them), restored / failed uploads,
 link errors, and RSS and open file-descriptor growth over the run (first minute excluded: imports
 and caches).
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import logging
 import os
 import sys
@@ -32,7 +33,6 @@ from companion.mavlink.items import MissionItem  # noqa: E402
 from companion.mavlink.mission import MissionType  # noqa: E402
 from companion.service.service import PassStatus, Service  # noqa: E402
 from companion.sim import SimConfig, SimVehicle  # noqa: E402
-from companion.transfer.compare import plans_equal  # noqa: E402
 
 
 def rss_mb() -> float:
@@ -44,6 +44,11 @@ def rss_mb() -> float:
 
 def fds() -> int:
     return len(os.listdir("/proc/self/fd"))
+
+
+def _zones(passes) -> list[int]:
+    """The zone count of every verified plan, in order."""
+    return [len(p.planned.world.zones) for p in passes if p.status is PassStatus.UPLOADED and p.planned]
 
 
 def _fences():
@@ -70,7 +75,7 @@ async def soak(minutes: float, interval_s: float, loss: float) -> dict[str, floa
         stop = asyncio.Event()
         task = asyncio.create_task(service.run(stop))
         t_end = time.monotonic() + minutes * 60
-        changes = replanned = own_replans = 0
+        changes = 0
         rss0 = fd0 = None
         t_start = time.monotonic()
         try:
@@ -83,26 +88,30 @@ async def soak(minutes: float, interval_s: float, loss: float) -> dict[str, floa
                 if rss0 is None and time.monotonic() - t_start > 60:
                     rss0, fd0 = rss_mb(), fds()
                 k += 1
-                before = len(service.passes)
                 sim.set_plan(MissionType.FENCE, fences[k % 2])  # the ground station's new fence
                 changes += 1
                 await asyncio.sleep(min(interval_s, max(0.0, t_end - time.monotonic())))
-                window = service.passes[before:]
-                ok = [p for p in window if p.status is PassStatus.UPLOADED]
-                if ok and ok[-1].planned is not None and plans_equal(
-                    ok[-1].planned.items_for(service.connection.autopilot) if service.connection else [],
-                    sim.mission, MissionType.MISSION, service.connection.autopilot if service.connection else None,
-                ):  # fmt: skip
-                    replanned += 1
-                # passes after the first good one of this change, with nothing new behind them
-                first_ok = next((i for i, p in enumerate(window) if p.status is PassStatus.UPLOADED), None)
-                if first_ok is not None:
-                    own_replans += sum(1 for p in window[first_ok + 1 :] if p.status is PassStatus.UPLOADED)
+            # the last change's pass may still run: wait (90 s at most) for the plan of the last fence
+            want = _zones(service.passes[:1])[0] + k % 2  # fences[1] has one zone more than fences[0]
+            with contextlib.suppress(TimeoutError):
+                async with asyncio.timeout(90):
+                    while (_zones(service.passes) or [None])[-1] != want:
+                        await asyncio.sleep(0.2)
         finally:
             stop.set()
             await asyncio.wait_for(task, 30)
             await sim.stop()
         statuses = [p.status for p in service.passes]
+        # every verified plan's zone count: the fence alternates 5 / 6 zones, so a plan for a new fence
+        # shows as a change of count; the same count twice running is a replan with nothing new behind it
+        zones = [
+            len(p.planned.world.zones)
+            for p in service.passes
+            if p.status is PassStatus.UPLOADED and p.planned
+        ]
+        replanned = sum(1 for a, b in zip(zones, zones[1:]) if a != b)
+        own_replans = sum(1 for a, b in zip(zones, zones[1:]) if a == b)
+        pass_s = [p.timings_s.get("total", 0.0) for p in service.passes]
         if rss0 is None:
             rss0, fd0 = rss_mb(), fds()
         return {
@@ -110,6 +119,8 @@ async def soak(minutes: float, interval_s: float, loss: float) -> dict[str, floa
             "loss": loss,
             "fence changes": changes,
             "changes replanned": replanned,
+            "changes merged (a newer one came while a pass ran)": changes - replanned,
+            "slowest pass s": round(max(pass_s, default=0.0), 1),
             "passes": len(statuses),
             "verified uploads": sum(1 for p in service.passes if p.upload is not None and p.upload.ok),
             "replans of its own upload": own_replans,
