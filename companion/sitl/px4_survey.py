@@ -6,8 +6,12 @@ landing pattern instead of RTL: DO_LAND_START, an approach waypoint and
 NAV_LAND, south along the west edge, clear of every zone. The glide from the
 approach (40 m, 500 m out) is 4.6 degrees, inside FW_LND_ANG (5 degrees on
 PX4's defaults). The SIH airplane flies 15 m/s (its FW_AIRSPD_TRIM): at 18 m/s
-it circles the approach waypoint instead of landing. The fence, lanes and
-DO_JUMP are the same as the copter's.
+it circles the approach waypoint instead of landing. Its NAV_TAKEOFF has a
+position 400 m north of home: PX4's fixed wing climbs out along the course
+to the takeoff position, or along whatever heading it launched on when the
+takeoff sits at home (seen: north-west, into the inclusion fence 300 m away,
+where PX4's geofence held it). The fence, lanes and DO_JUMP are the same as
+the copter's.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from companion.sitl.survey import HOME, SurveyProfile
 M = mavlink
 PX4_QUAD = survey.COPTER
 PX4_PLANE = SurveyProfile(alt_m=80.0, takeoff_pitch_deg=15.0, speed_ms=15.0, loiter_s=5.0)
+TAKEOFF_EN = (0.0, 400.0)  # the climb-out course: north, between the lanes, clear of every zone
 APPROACH_EN = (-150.0, 600.0)
 APPROACH_ALT_M = 40.0
 TOUCHDOWN_EN = (-150.0, 100.0)
@@ -51,6 +56,9 @@ def plane_mission_items(home: GeoPoint = HOME) -> list[MissionItem]:
     """The plane's survey (home at seq 0, as plan files hold it) ending in the landing, not RTL."""
     items = survey.mission_items(PX4_PLANE, home)
     assert items[-1].command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH
+    k = next(i for i, it in enumerate(items) if it.command == M.MAV_CMD_NAV_TAKEOFF)
+    lat, lon = enu_to_horizontal(TAKEOFF_EN[0], TAKEOFF_EN[1], home)
+    items[k] = replace(items[k], lat_deg=float(lat), lon_deg=float(lon))
     items = items[:-1] + landing_items(home)
     return [replace(it, seq=i) for i, it in enumerate(items)]
 
