@@ -13,12 +13,9 @@ from pathlib import Path
 import pytest
 
 from companion.files.plans import save_plan
-from companion.geo.fence_world import fence_to_world
-from companion.geo.geodesy import to_enu
-from companion.geo.track import TrackClearance, track_clearance
 from companion.sitl import survey
 from companion.sitl.ardupilot import ArduPilotSitl, missing_reason
-from companion.sitl.flight import Flight, flight_params
+from companion.sitl.flight import flight_params, survey_clearance
 
 SPEEDUP = {"copter": 20.0, "plane": 10.0}
 MARGIN_M = {"copter": 5.0, "plane": 8.0}
@@ -51,10 +48,4 @@ def write_survey(tmp_path: Path, vehicle: str) -> Path:
     return path
 
 
-def clearance_of(flight: Flight, margin_m: float = 0.0) -> TrackClearance:
-    """The flown track (airborne part) against the survey fence."""
-    world = fence_to_world(survey.fence_items(), survey.HOME, None, margin_m)
-    home = survey.HOME
-    airborne = flight.track[flight.track[:, 3] > 2.0]
-    enu = to_enu(list(zip(airborne[:, 1], airborne[:, 2], airborne[:, 3] + home.alt_m)), home)
-    return track_clearance(world, enu)
+clearance_of = survey_clearance  # the flown track against the survey fence

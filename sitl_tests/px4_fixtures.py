@@ -14,11 +14,8 @@ from pathlib import Path
 import pytest
 
 from companion.files.plans import save_plan
-from companion.geo.fence_world import fence_to_world
-from companion.geo.geodesy import to_enu
-from companion.geo.track import TrackClearance, track_clearance
 from companion.sitl import px4_survey, survey
-from companion.sitl.flight import Flight
+from companion.sitl.flight import survey_clearance
 from companion.sitl.px4 import Px4Sitl, missing_reason
 
 VEHICLES = ("quad", "plane")
@@ -65,10 +62,4 @@ def write_survey(tmp_path: Path, vehicle: str) -> Path:
     return path
 
 
-def clearance_of(flight: Flight, margin_m: float = 0.0) -> TrackClearance:
-    """The flown track (airborne part) against the survey fence."""
-    world = fence_to_world(survey.fence_items(), survey.HOME, None, margin_m)
-    home = survey.HOME
-    airborne = flight.track[flight.track[:, 3] > 2.0]
-    enu = to_enu(list(zip(airborne[:, 1], airborne[:, 2], airborne[:, 3] + home.alt_m)), home)
-    return track_clearance(world, enu)
+clearance_of = survey_clearance  # the flown track against the survey fence

@@ -13,11 +13,15 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from pymavlink import mavutil
 
+from companion.geo.fence_world import fence_to_world
+from companion.geo.geodesy import to_enu
+from companion.geo.track import TrackClearance, track_clearance
+from companion.sitl import survey
 from companion.sitl.ardupilot import ArduPilotSitl
 
 M = mavutil.mavlink
@@ -54,6 +58,27 @@ class Flight:
     @property
     def sim_s(self) -> float:
         return float(self.track[-1, 0] - self.track[0, 0]) if len(self.track) > 1 else 0.0
+
+
+def track_row(msg: Any) -> tuple[float, ...]:
+    """A GLOBAL_POSITION_INT as a `Flight.track` row: t_s, lat_deg, lon_deg, rel_alt_m, vn_ms, ve_ms."""
+    return (
+        msg.time_boot_ms / 1e3,
+        msg.lat / 1e7,
+        msg.lon / 1e7,
+        msg.relative_alt / 1e3,
+        msg.vx / 100,
+        msg.vy / 100,
+    )
+
+
+def survey_clearance(flight: Flight, margin_m: float = 0.0) -> TrackClearance:
+    """The flown track's airborne part against the survey fence (companion/sitl/survey.py)."""
+    world = fence_to_world(survey.fence_items(), survey.HOME, None, margin_m)
+    home = survey.HOME
+    airborne = flight.track[flight.track[:, 3] > 2.0]
+    enu = to_enu(list(zip(airborne[:, 1], airborne[:, 2], airborne[:, 3] + home.alt_m)), home)
+    return track_clearance(world, enu)
 
 
 class Commands(Protocol):
@@ -106,16 +131,7 @@ def fly_mission(
             continue
         kind = msg.get_type()
         if kind == "GLOBAL_POSITION_INT":
-            rows.append(
-                (
-                    msg.time_boot_ms / 1e3,
-                    msg.lat / 1e7,
-                    msg.lon / 1e7,
-                    msg.relative_alt / 1e3,
-                    msg.vx / 100,
-                    msg.vy / 100,
-                )
-            )
+            rows.append(track_row(msg))
             if rows[-1][0] - rows[0][0] > sim_budget_s:
                 break
             if (

@@ -20,7 +20,7 @@ import time
 import numpy as np
 from pymavlink import mavutil
 
-from companion.sitl.flight import Flight, arm
+from companion.sitl.flight import Flight, arm, track_row
 from companion.sitl.px4 import Px4Sitl
 
 M = mavutil.mavlink
@@ -84,16 +84,7 @@ def fly_mission(
         kind = msg.get_type()
         now = rows[-1][0] if rows else math.nan
         if kind == "GLOBAL_POSITION_INT":
-            rows.append(
-                (
-                    msg.time_boot_ms / 1e3,
-                    msg.lat / 1e7,
-                    msg.lon / 1e7,
-                    msg.relative_alt / 1e3,
-                    msg.vx / 100,
-                    msg.vy / 100,
-                )
-            )
+            rows.append(track_row(msg))
             if rows[-1][0] - rows[0][0] > sim_budget_s:
                 break
             if breach_at is not None and rows[-1][0] - breach_at > breach_grace_s:
