@@ -22,8 +22,8 @@ import numpy as np
 
 from companion.errors import InputError
 from companion.files.plans import Plan, load_plan
-from companion.geo.fence_geometry import point_in_polygon, signed_distance
 from companion.geo.fence_world import FenceWorld
+from companion.geo.track import track_clearance
 from companion.mavlink.connection import connect
 from companion.mavlink.mission import MissionType
 from companion.service.config import ConnectionConfig, ServiceConfig, WatchConfig
@@ -55,24 +55,6 @@ def _free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def track_clearance(world: FenceWorld, track_enu: np.ndarray) -> tuple[float, int]:
-    """(least distance to an exclusion zone, points outside an inclusion zone) of a flown track."""
-    least = math.inf
-    outside = 0
-    for zone in world.zones:
-        if zone.kind == "circle" and not zone.inclusion:
-            (cx, cy), radius = zone.circle
-            d = np.hypot(track_enu[:, 0] - cx, track_enu[:, 1] - cy) - radius
-            least = min(least, float(d.min()))
-            continue
-        verts = np.asarray(zone.vertices_m)
-        if zone.inclusion:
-            outside += sum(1 for p in track_enu if not point_in_polygon(verts, p[:2]))
-        else:
-            least = min(least, min(signed_distance(verts, p[:2]) for p in track_enu[::2]))
-    return least, outside
 
 
 async def run_demo(out_dir: str | Path = ".", profile: str = "copter", picture: bool = True) -> DemoResult:
@@ -122,7 +104,8 @@ async def run_demo(out_dir: str | Path = ".", profile: str = "copter", picture: 
     least, outside = (math.inf, 0)
     picture_path = None
     if result.planned is not None and len(track_enu):
-        least, outside = track_clearance(result.planned.world, track_enu)
+        approach = track_clearance(result.planned.world, track_enu)
+        least, outside = approach.least_exclusion_m, approach.outside_inclusion
     if picture and result.planned is not None:
         original = [p for _, p in mission_targets(plan.mission, home)]
         planned = [p for _, p in mission_targets(flown, home)]

@@ -15,10 +15,11 @@ from dataclasses import replace
 from pathlib import Path
 
 from companion.geo.geodesy import to_enu
+from companion.geo.track import track_clearance
 from companion.mavlink.connection import connect
 from companion.mavlink.mission import MissionType
 from companion.service.config import ConnectionConfig, ServiceConfig, WatchConfig
-from companion.service.demo import DemoResult, bundled_plan, draw, track_clearance
+from companion.service.demo import DemoResult, bundled_plan, draw
 from companion.service.service import Service, connect_config
 from companion.sim.kinematics import mission_targets
 from companion.sitl.ardupilot import ArduPilotSitl, missing_reason
@@ -73,7 +74,8 @@ async def run_demo_sitl(out_dir: str | Path, profile: str, sitl_dir: str | Path)
     least, outside = float("inf"), 0
     picture_path = None
     if result.planned is not None and len(track_enu):
-        least, outside = track_clearance(result.planned.world, track_enu)
+        approach = track_clearance(result.planned.world, track_enu)
+        least, outside = approach.least_exclusion_m, approach.outside_inclusion
         original = [p for _, p in mission_targets(plan.mission, home)]
         planned = [p for _, p in mission_targets(flown, home)]
         picture_path = out / "geoplan-demo.png"
