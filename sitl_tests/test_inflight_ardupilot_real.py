@@ -1,169 +1,185 @@
-"""The default in-flight policy on real ArduCopter SITL: a fence uploaded mid-mission is not acted on in flight.
+"""In flight on real ArduPilot SITL: the service and a fence changed while the vehicle flies its mission in AUTO.
 
-ArduCopter flies the service's planned survey in AUTO; the ground station
-(pymavlink on SERIAL0) uploads a new fence with a circle across a lane still
-to come. The service (`companion run` on SERIAL1, `[inflight] policy` left at
-"defer") must upload nothing: the mission index goes on as before, and its
-STATUSTEXT reaches the ground station. Skipped without the SITL binaries
-(`GEOPLAN_ARDUPILOT_SITL`, default ../shared/ardupilot-sitl).
+The vehicle flies the service's planned survey (companion/sitl/survey.py);
+the ground station (pymavlink on SERIAL0) uploads a new fence mid-flight;
+the service is `companion run` on SERIAL1 with the `[inflight] policy` under
+test. Around the fence change the simulation runs at 2x (SIM_SPEEDUP), so
+that the service's reaction, in wall seconds, is a few tens of metres of
+flight; before and after it runs at the fixture's speed. Skipped without the
+SITL binaries (`GEOPLAN_ARDUPILOT_SITL`, default ../shared/ardupilot-sitl).
 """
 
 from __future__ import annotations
 
-import queue
-import signal
-import subprocess
-import sys
-import threading
+import math
 import time
-from functools import partial
 
 import pytest
-from ardupilot_fixtures import MARGIN_M, start_sitl, write_survey
+from ardupilot_fixtures import MARGIN_M, SPEEDUP, start_sitl, write_survey
 from ardupilot_fixtures import companion as run_companion
+from inflight_real import Record, ServiceProcess, clearance, exclusion_circle, pump, set_speedup, upload_fence
 from pymavlink import mavutil
 
 from companion.files.plans import load_plan
-from companion.mavlink.items import FENCE, MissionItem
-from companion.sitl import survey
 from companion.sitl.flight import arm
-from companion.sitl.ground import GroundStation
 
 pytestmark = pytest.mark.sitl
 M = mavutil.mavlink
+REACTION_SPEEDUP = 2.0
 
 
-class Record:
-    """Everything the ground station hears: MISSION_CURRENT seqs, STATUSTEXTs, position."""
-
-    def __init__(self) -> None:
-        self.seqs: list[int] = []
-        self.texts: list[tuple[float, int, str]] = []
-        self.north_m = 0.0
-        self.alt_m = 0.0
-
-    def take(self, msg) -> None:
-        kind = msg.get_type()
-        if kind == "MISSION_CURRENT" and (not self.seqs or self.seqs[-1] != msg.seq):
-            self.seqs.append(int(msg.seq))
-        elif kind == "STATUSTEXT":
-            self.texts.append((time.monotonic(), int(msg.severity), msg.text))
-        elif kind == "GLOBAL_POSITION_INT":
-            self.north_m = (msg.lat / 1e7 - survey.HOME.lat_deg) * 111_320.0
-            self.alt_m = msg.relative_alt / 1e3
-
-
-def pump(gcs: GroundStation, rec: Record, until, wall_s: float) -> bool:
-    deadline = time.monotonic() + wall_s
-    while time.monotonic() < deadline:
-        msg = gcs.recv(None, 0.2)
-        if msg is not None:
-            rec.take(msg)
-        if until():
-            return True
-    return False
-
-
-def upload_fence(gcs: GroundStation, rec: Record, items: list[MissionItem], wall_s: float = 15.0) -> bool:
-    """The mission protocol for a fence, as a ground station runs it; other messages go to `rec`."""
-    ts, tc = gcs.target_system, gcs.target_component
-    gcs.mav.mission_count_send(ts, tc, len(items), FENCE)
-    deadline = time.monotonic() + wall_s
-    while time.monotonic() < deadline:
-        msg = gcs.recv(None, 0.5)
-        if msg is None:
-            continue
-        kind = msg.get_type()
-        if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST") and msg.mission_type == FENCE:
-            gcs.mav.send(items[msg.seq].with_seq(msg.seq).to_msg(ts, tc))
-        elif kind == "MISSION_ACK" and msg.mission_type == FENCE:
-            return msg.type == M.MAV_MISSION_ACCEPTED
-        else:
-            rec.take(msg)
-    return False
+def fly_planned_survey(tmp_path, vehicle: str, policy: str):
+    """SITL started, the operator's survey uploaded, the service planned it, the vehicle armed in AUTO."""
+    sitl = start_sitl(vehicle)
+    service = None
+    try:
+        source = write_survey(tmp_path, vehicle)
+        for kind in ("fence", "mission"):
+            up = run_companion(kind, "upload", "--connect", sitl.serial1, str(source), cwd=tmp_path)
+            assert up.returncode == 0, up.stdout + up.stderr
+        service = ServiceProcess(tmp_path, sitl.serial1, MARGIN_M[vehicle], policy)
+        assert service.wait_for("uploaded and verified"), "".join(service.lines())
+        sitl.request_streams(10.0)
+        sitl.gcs.set_mode("AUTO")
+        time.sleep(0.3)
+        assert arm(sitl)
+        if vehicle == "copter":
+            sitl.command(M.MAV_CMD_MISSION_START, 0, 0)
+    except BaseException:
+        if service is not None:
+            service.stop()
+        sitl.stop()
+        raise
+    return sitl, service, load_plan(source)
 
 
 def test_fence_change_in_auto_is_deferred_on_real_arducopter(tmp_path):
-    sitl = start_sitl("copter")
-    companion = partial(run_companion, cwd=tmp_path)
-    proc = None
-    lines: queue.Queue[str] = queue.Queue()
-    log: list[str] = []
-    t_start = time.monotonic()
+    sitl, service, plan = fly_planned_survey(tmp_path, "copter", "defer")
     try:
-        url = sitl.serial1
-        source = write_survey(tmp_path, "copter")
-        for kind in ("fence", "mission"):
-            up = companion(kind, "upload", "--connect", url, str(source))
-            assert up.returncode == 0, up.stdout + up.stderr
-        config = tmp_path / "geoplan.toml"
-        config.write_text(
-            f'[connection]\nurl = "{url}"\n\n[planning]\nmargin_m = {MARGIN_M["copter"]}\n\n'
-            f'[watch]\npoll_interval_s = 0.5\n\n[backup]\ndir = "{tmp_path / "backups"}"\n'
-        )
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "companion", "run", "--config", str(config)],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-        )
-        assert proc.stdout is not None
-        threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout], daemon=True).start()
-
-        def service_said(text: str) -> bool:
-            while not lines.empty():
-                log.append(lines.get())
-            return any(text in x for x in log)
-
-        deadline = time.monotonic() + 60
-        while not service_said("uploaded and verified") and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert service_said("uploaded and verified"), "".join(log)
-
         gcs, rec = sitl.gcs, Record()
-        sitl.request_streams(10.0)
-        gcs.set_mode("AUTO")
-        time.sleep(0.3)
-        assert arm(sitl)
-        sitl.command(M.MAV_CMD_MISSION_START, 0, 0)
         # on the second lane (north 450 m), airborne in AUTO
-        assert pump(gcs, rec, lambda: rec.north_m > 400 and rec.alt_m > 30, 60), rec.seqs
-        seqs_before = list(rec.seqs)
-
-        plan = load_plan(source)
-        lat, lon = survey._at(survey.HOME, 500.0, 750.0)  # on the third lane, still to be flown
-        circle = MissionItem(
-            0,
-            M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
-            M.MAV_FRAME_GLOBAL,
-            (40.0, 0, 0, 0),
-            lat,
-            lon,
-            0.0,
-            mission_type=FENCE,
-        )
+        assert pump(gcs, rec, lambda: rec.east_north[1] > 400 and rec.alt_m > 30, 60), rec.seqs
+        seqs_before = [s for _, s in rec.seqs]
+        circle = exclusion_circle(500.0, 750.0, 40.0)  # on the third lane, still to be flown
         t_upload = time.monotonic()
         assert upload_fence(gcs, rec, list(plan.fence) + [circle])
         t_fence = time.monotonic()
-        said = pump(gcs, rec, lambda: any("in flight" in t and "geoplan" in t for _, _, t in rec.texts), 20)
-        t_said = next((t for t, _, x in rec.texts if "geoplan" in x and "in flight" in x), float("nan"))
+        said = pump(gcs, rec, lambda: rec.said("geoplan", t_fence) is not None, 20)
+        t_said = rec.said("in flight", t_fence) or math.nan
         pump(gcs, rec, lambda: False, 3.0)  # a few more polls, still flying
-        service_said("")
+        seqs = [s for _, s in rec.seqs]
         print(
             f"real ArduCopter defer: fence upload {t_fence - t_upload:.1f} s, fence stored to the "
-            f"GCS seeing the STATUSTEXT {t_said - t_fence:.1f} s; MISSION_CURRENT {seqs_before} -> {rec.seqs}; "
-            f"wall {time.monotonic() - t_start:.0f} s"
+            f"GCS seeing the STATUSTEXT {t_said - t_fence:.1f} s; MISSION_CURRENT {seqs_before} -> {seqs}"
         )
-        assert said, [x for _, _, x in rec.texts][-8:] + log[-5:]
-        assert sum("uploaded and verified" in x for x in log) == 1, "uploaded in flight:\n" + "".join(log)
-        assert any("replan deferred" in x or "while the vehicle flies" in x for x in log), "".join(log)
-        assert rec.seqs == sorted(rec.seqs), f"the mission index went back: {rec.seqs}"
+        assert said, [x for _, _, x in rec.texts][-8:] + service.lines()[-5:]
+        assert service.count("uploaded and verified") == 1, "uploaded in flight:\n" + "".join(service.lines())
+        assert service.count("replan deferred") or service.count("while the vehicle flies"), "".join(
+            service.log
+        )
+        assert seqs == sorted(seqs), f"the mission index went back: {seqs}"
         assert rec.alt_m > 30, "the copter is still flying its mission"
     finally:
-        if proc is not None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+        service.stop()
+        sitl.stop()
+
+
+def finished(rec: Record, vehicle: str, last_seq: int) -> bool:
+    """The copter landed and disarmed after its RTL; the plane (which circles home after RTL) is back home."""
+    if vehicle == "copter":
+        return rec.disarmed_after_flight
+    return bool(rec.seqs) and rec.seqs[-1][1] >= last_seq and math.hypot(*rec.east_north) < 150.0
+
+
+@pytest.mark.parametrize("vehicle", ["copter", "plane"])
+def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle):
+    """A 40 m circle appears on the lane being flown, 350 m or more ahead: the vehicle is held (copter BRAKE,
+    plane LOITER), replanned from there, resumes, keeps the margin from every zone, reaches the lane's end
+    and finishes its mission."""
+    margin = MARGIN_M[vehicle]
+    sitl, service, plan = fly_planned_survey(tmp_path, vehicle, "replan")
+    try:
+        gcs, rec = sitl.gcs, Record()
+        on_lane3 = (
+            (lambda: rec.east_north[1] > 740 and rec.east_north[0] > 20)
+            if vehicle == "copter"
+            else (lambda: rec.east_north[1] > 700 and rec.east_north[0] > 0)
+        )
+        assert pump(gcs, rec, lambda: rec.east_north[1] > 600 and rec.alt_m > 30, 120), rec.east_north
+        set_speedup(gcs, REACTION_SPEEDUP)  # on the way to the third lane (north 750 m, flown eastward)
+        assert pump(gcs, rec, on_lane3, 60), rec.east_north
+        here = rec.east_north
+        centre = (450.0, 750.0)
+        fence = list(plan.fence) + [exclusion_circle(*centre, 40.0)]
+        assert upload_fence(gcs, rec, fence)
+        t_fence = time.monotonic()
+        done = pump(
+            gcs,
+            rec,
+            lambda: (
+                rec.said("replanned in flight", t_fence)
+                or rec.said("geoplan: IN", t_fence)
+                or rec.said("CANNOT HOLD", t_fence)
+            ),
+            60,
+        )
+        texts = [x for _, _, x in rec.texts if "geoplan" in x]
+        assert done and rec.said("replanned in flight", t_fence), texts + service.lines()[-8:]
+        modes = [t for t, _ in rec.modes if t > t_fence]  # held, then AUTO again
+        t_hold, t_resumed = (modes + [math.nan, math.nan])[:2]
+        set_speedup(gcs, SPEEDUP[vehicle])
+        flown = pump(
+            gcs,
+            rec,
+            lambda: finished(rec, vehicle, rec.seqs[-1][1] if rec.said("RTL", t_fence) else 10**6),
+            300,
+        )
+        clr = clearance(rec, fence)
+        lane_end = min(math.dist(p[:2], (1000.0, 750.0)) for p in rec.track_enu())
+        print(
+            f"real Ardu{vehicle.capitalize()} replan: circle at {centre} r 40, the vehicle at ({here[0]:.0f} E, "
+            f"{here[1]:.0f} N); fence stored to hold {t_hold - t_fence:.1f} s, to AUTO at the new current item "
+            f"{t_resumed - t_fence:.1f} s wall (x{REACTION_SPEEDUP:g}); items {[s for _, s in rec.seqs]}; closest "
+            f"approach {clr.least_exclusion_m:.1f} m (margin {margin:g}): {clr.describe()}; lane end passed at "
+            f"{lane_end:.1f} m; finished {flown}; {texts}"
+        )
+        assert clr.least_exclusion_m >= margin - 1.0, clr.describe()
+        assert clr.outside_inclusion == 0
+        assert lane_end < 30.0, "the vehicle never reached the lane's end"
+        assert flown, "the mission did not finish"
+        assert service.count("uploaded and verified") + service.count("replanned in flight") >= 2
+    finally:
+        service.stop()
+        sitl.stop()
+
+
+def test_fence_change_clear_of_the_route_ahead_keeps_the_current_item_on_real_arducopter(tmp_path):
+    """A circle on a lane already flown changes the operator's plan but not the route ahead: no hold, no
+    upload, MISSION_CURRENT goes on in order, a NOTICE says the mission was kept."""
+    sitl, service, plan = fly_planned_survey(tmp_path, "copter", "replan")
+    try:
+        gcs, rec = sitl.gcs, Record()
+        assert pump(gcs, rec, lambda: rec.east_north[1] > 600 and rec.alt_m > 30, 120), rec.east_north
+        uploads = service.count("uploaded and verified")
+        modes_before = len(rec.modes)
+        assert upload_fence(gcs, rec, list(plan.fence) + [exclusion_circle(500.0, 150.0, 30.0)])
+        t_fence = time.monotonic()
+        said = pump(gcs, rec, lambda: rec.said("geoplan", t_fence) is not None, 20)
+        pump(gcs, rec, lambda: False, 3.0)
+        texts = [x for t, _, x in rec.texts if "geoplan" in x and t >= t_fence]
+        seqs = [s for _, s in rec.seqs]
+        print(
+            f"real ArduCopter, fence change behind the vehicle: {texts}; MISSION_CURRENT {seqs}; "
+            f"STATUSTEXT {rec.said('geoplan', t_fence) - t_fence:.1f} s after the fence was stored"
+        )
+        assert said and any("new fence clear of route: mission kept" in x for x in texts), (
+            texts + service.lines()[-6:]
+        )
+        assert service.count("uploaded and verified") == uploads, "uploaded in flight"
+        assert all(m == 3 for _, m in rec.modes[modes_before:]), (
+            f"the mode changed: {rec.modes[modes_before:]}"
+        )
+        assert seqs == sorted(seqs), f"the mission index went back: {seqs}"
+    finally:
+        service.stop()
         sitl.stop()

@@ -1,22 +1,30 @@
-"""In flight, `[inflight] policy = "replan"`: hold, replan from where the vehicle is, upload, set the item, resume.
+"""In flight, `[inflight] policy = "replan"`: a fence changed under an ArduPilot vehicle flying the service's plan.
 
-For an ArduCopter in AUTO flying the service's own plan (`can_replan`):
+`react` runs as soon as the watch has downloaded the new fence, before the
+service's full read of the vehicle, so that the vehicle is held early:
 
-1. hold: BRAKE, and wait until the copter has stopped; the vehicle never
-   flies toward a half-written item (ArduPilot writes an upload in place);
-2. read the held position and MISSION_CURRENT again; a vehicle inside a zone
-   or its margin stays held (CRITICAL);
-3. the continuation: the current item mapped back to the operator's mission
-   through the previous plan's seq_map (the first operator item at or after
-   it); the operator's mission gets a waypoint at the held position just
-   before it, so every item already flown stays and the first leg is planned
-   from the vehicle to the continuation;
-4. upload verified, MAV_CMD_DO_SET_MISSION_CURRENT to the first item after
-   the held position, confirmed from MISSION_CURRENT, then AUTO again.
+1. the route ahead (companion/service/route_ahead.py) against the zones the
+   new fence adds: clear of their margin plus the corner buffer, nothing is
+   touched (the current item stays), a NOTICE says so and the operator's
+   mission is replanned once the vehicle has landed;
+2. otherwise hold: an ArduCopter in BRAKE, waiting until it has stopped; an
+   ArduPlane in LOITER round where it is, only when that loiter circle (grown
+   by the plane's corner buffer) keeps the margin from every zone. The
+   vehicle then never flies toward a half-written item (ArduPilot writes an
+   upload in place);
+3. the full read, then the continuation: the current item mapped back to the
+   operator's mission through the previous plan's seq_map (the first operator
+   item at or after it); the operator's mission gets a waypoint at the held
+   position just before it, so every item already flown stays and the first
+   leg is planned from the vehicle to the continuation;
+4. upload verified, MAV_CMD_DO_SET_MISSION_CURRENT (the copter: the item after
+   its held position; the plane: the held position, the centre of its loiter),
+   confirmed from MISSION_CURRENT, then AUTO again.
 
-Any failure leaves the copter in BRAKE (commanded again) with a CRITICAL
-STATUSTEXT: never a half mission flown. Anything else (a plane, PX4, another
-mode, no previous plan) is deferred as with "defer".
+Any failure leaves the vehicle held (BRAKE or LOITER, commanded again) with a
+CRITICAL STATUSTEXT: never a half mission flown. Anything else (PX4, another
+mode, no previous plan, a vehicle inside a zone) goes through the service's
+pass, which defers it as "defer" does.
 """
 
 from __future__ import annotations
@@ -25,10 +33,15 @@ import asyncio
 import logging
 import math
 import time
-from dataclasses import replace
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any
 
+import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.geo.fence_world import FenceWorld
+from companion.geo.geodesy import GeoPoint, horizontal_to_enu
 from companion.mavlink.command_ids import CMD_DO_JUMP
 from companion.mavlink.commands import command_long
 from companion.mavlink.connection import Connection
@@ -36,21 +49,49 @@ from companion.mavlink.errors import LinkError
 from companion.mavlink.heartbeat import Autopilot, Flavour
 from companion.mavlink.items import MissionItem
 from companion.mavlink.mission import MissionType
-from companion.service import inflight, report
-from companion.service.flight_state import COPTER_AUTO, FlightState, is_plane, read_flight_state
+from companion.planning.corner_cut import corner_buffer_m
+from companion.planning.leg_planner import vehicle_limits
+from companion.planning.limits import LimitsError
+from companion.service import inflight, own_uploads, report
+from companion.service.flight_state import COPTER_AUTO, PLANE_AUTO, FlightState, is_plane, read_flight_state
+from companion.service.route_ahead import clear_of, disk_clear, new_zones, route_ahead
 from companion.transfer.compare import plans_equal
 from companion.transfer.verified import UploadStatus, upload_verified
 
 log = logging.getLogger("geoplan.service")
 
-COPTER_BRAKE = 17
+COPTER_BRAKE, PLANE_LOITER = 17, 12
 STOPPED_MPS = 0.5
+PLANE_LEAD_S = (
+    4.0  # flight (simulated or real seconds) between the hold's decision and the LOITER taking hold
+)
+DEFAULT_LOITER_RAD_M = 60.0
+
+
+@dataclass(frozen=True)
+class Hold:
+    """How this vehicle is held while its mission is rewritten."""
+
+    mode: int
+    auto: int
+    name: str
+    loiter_radius_m: float  # 0: stops where it is (copter)
+
+    @property
+    def stops(self) -> bool:
+        return self.loiter_radius_m == 0.0
+
+
+def hold_for(autopilot: Autopilot, params: dict[str, float]) -> Hold:
+    if is_plane(autopilot):
+        radius = abs(params.get("WP_LOITER_RAD", DEFAULT_LOITER_RAD_M)) or DEFAULT_LOITER_RAD_M
+        return Hold(PLANE_LOITER, PLANE_AUTO, "LOITER", radius)
+    return Hold(COPTER_BRAKE, COPTER_AUTO, "BRAKE", 0.0)
 
 
 def can_replan(state: FlightState, autopilot: Autopilot, seq_map: dict[int, int] | None) -> bool:
     return (
         autopilot.flavour is Flavour.ARDUPILOT
-        and not is_plane(autopilot)
         and state.auto
         and state.airborne
         and state.mission is not None
@@ -88,6 +129,58 @@ def with_vehicle_waypoint(source: list[MissionItem], c: int, lat: float, lon: fl
     return out
 
 
+def _enu(state: FlightState, home: GeoPoint) -> np.ndarray:
+    assert state.position is not None
+    e, n = horizontal_to_enu(state.position.lat_deg, state.position.lon_deg, home)
+    return np.array([float(e), float(n)])
+
+
+def _velocity(state: FlightState) -> np.ndarray:
+    assert state.position is not None
+    return np.array([state.position.ve_mps, state.position.vn_mps])
+
+
+# ---------------------------------------------------------------- the messages
+
+
+def failed(detail: str, hold: Hold) -> report.Report:
+    return report.Report(
+        f"{report.PREFIX}IN-FLIGHT REPLAN FAILED: holding ({hold.name})",
+        f"in-flight replan failed: {detail}; the vehicle is held in {hold.name}: take control, check the mission",
+        report.CRITICAL,
+    )
+
+
+def replanned(seq: int, orig: int, reaction_s: float, inserted: int) -> report.Report:
+    return report.Report(
+        f"{report.PREFIX}replanned in flight, resuming at item {seq}",
+        f"replanned in flight from the held position: {inserted} waypoints added, resuming at item {seq} "
+        f"toward the operator's item {orig} ({reaction_s:.1f} s from the change)",
+        report.NOTICE,
+    )
+
+
+def route_kept(zones: int) -> report.Report:
+    return report.Report(
+        f"{report.PREFIX}new fence clear of route: mission kept",
+        f"fence changed in flight: the route ahead keeps the margin from the {zones} new zone(s); the mission "
+        "and its current item are untouched; geoplan replans once the vehicle has landed or disarmed",
+        report.NOTICE,
+    )
+
+
+def no_hold(detail: str) -> report.Report:
+    return report.Report(
+        f"{report.PREFIX}ZONE ON ROUTE, CANNOT HOLD: not replanned",
+        f"a new fence zone lies on the route ahead, but {detail}: nothing uploaded, the mission on the vehicle "
+        "is untouched; take control; the autopilot's fence action stays in charge",
+        report.CRITICAL,
+    )
+
+
+# ---------------------------------------------------------------- the commands
+
+
 async def _mode(conn: Connection, custom_mode: int) -> None:
     ap = conn.autopilot
     await command_long(
@@ -110,78 +203,132 @@ async def _set_current(conn: Connection, seq: int, timeout_s: float = 5.0) -> No
     raise LinkError(inflight.Verdict.REFUSE, f"MISSION_CURRENT did not confirm item {seq}")
 
 
-async def _held(conn: Connection, timeout_s: float = 15.0) -> FlightState:
+async def _held(conn: Connection, hold: Hold, timeout_s: float = 15.0) -> FlightState:
+    """The flight state once held: a copter stopped, a plane (circling) at once."""
     deadline = time.monotonic() + timeout_s
     while True:
         state = await read_flight_state(conn)
         p = state.position
-        if p is not None and math.hypot(p.vn_mps, p.ve_mps) < STOPPED_MPS:
+        if p is not None and (not hold.stops or math.hypot(p.vn_mps, p.ve_mps) < STOPPED_MPS):
             return state
         if time.monotonic() > deadline:
-            raise LinkError(inflight.Verdict.REFUSE, "the vehicle did not stop in BRAKE")
+            raise LinkError(inflight.Verdict.REFUSE, f"the vehicle did not stop in {hold.name}")
         await asyncio.sleep(0.2)
 
 
-def failed(detail: str) -> report.Report:
-    return report.Report(
-        f"{report.PREFIX}IN-FLIGHT REPLAN FAILED: holding (BRAKE)",
-        f"in-flight replan failed: {detail}; the copter is held in BRAKE: take control, check the mission",
-        report.CRITICAL,
-    )
-
-
-def replanned(seq: int, orig: int, reaction_s: float, inserted: int) -> report.Report:
-    return report.Report(
-        f"{report.PREFIX}replanned in flight, resuming at item {seq}",
-        f"replanned in flight from the held position: {inserted} waypoints added, resuming at item {seq} "
-        f"toward the operator's item {orig} ({reaction_s:.1f} s from the change)",
-        report.NOTICE,
-    )
-
-
-async def attempt(
-    conn: Connection, snap, state: FlightState, decision: inflight.Decision, service, planned, plan_vehicle
-):
-    """("uploaded" or "failed", report, planned) of an in-flight replan, or None when there is none to make
-    (not "replan", not deferred, or `can_replan` says no: the caller defers). `snap` is the pass's Snapshot,
-    `planned` its plan from the operator's mission, `service` the Service (its memory's `ours`, `seq_map`...
-    updated on success), `plan_vehicle(snap, config, source)` plans a mission (raises PlanRefused)."""
-    memory, config = service.memory, service.config
-    if decision.verdict is not inflight.Verdict.DEFER or decision.in_zone or planned is None:
-        return None  # on the ground (nothing to do here), refused, or inside a zone: held, CRITICAL
-    if config.inflight.policy != "replan":
-        return None
-    if not can_replan(state, conn.autopilot, memory.seq_map) or memory.source is None:
-        return None
-    if memory.ours is None or not plans_equal(memory.ours, snap.mission, MissionType.MISSION, snap.autopilot):
-        return None  # the vehicle flies a mission that is not our plan: its items mean nothing to seq_map
-    t0 = time.monotonic()
-    ok, rep, got = await _run(conn, snap, memory, config, lambda src: plan_vehicle(snap, config, src), t0)
-    return ("uploaded" if ok else "failed"), rep, got or planned
-
-
-async def _run(conn: Connection, snap, memory, config, plan_fn, t_change: float):
+async def _safe(conn: Connection, hold: Hold, detail: str) -> report.Report:
+    """Hold again (best effort) and the CRITICAL report."""
     try:
-        await _mode(conn, COPTER_BRAKE)
-        held = await _held(conn)
+        await _mode(conn, hold.mode)
     except LinkError as exc:
-        return False, await _safe(conn, f"could not hold the vehicle: {exc}"), None
+        detail += f"; {hold.name} not confirmed: {exc}"
+    log.critical("in-flight replan failed: %s", detail)
+    return failed(detail, hold)
+
+
+# ---------------------------------------------------------------- the reaction
+
+Outcome = tuple[str, report.Report, Any]  # (PassStatus value, report, Planned or None)
+
+
+async def react(conn: Connection, service: Any, why: str, read_vehicle: Callable, plan_vehicle: Callable):
+    """The in-flight reaction to a new fence (`Outcome`), or None when the service's pass is to handle it.
+
+    `service` is the Service (its memory: `new_fence`, `seen_fence`, `ours`, `source`, `seq_map`, `home`,
+    `params`, updated here); `read_vehicle(conn)` reads a Snapshot, `plan_vehicle(snap, config, source)`
+    plans a mission (raises PlanRefused)."""
+    mem, config = service.memory, service.config
+    if config.inflight.policy != "replan" or "new fence" not in why or "new mission" in why:
+        return None
+    if None in (mem.new_fence, mem.home, mem.params, mem.ours, mem.source, mem.seen_mission):
+        return None
+    try:
+        state = await read_flight_state(conn)
+    except LinkError:
+        return None
+    if not can_replan(state, conn.autopilot, mem.seq_map):
+        return None
+    if not plans_equal(mem.ours, mem.seen_mission, MissionType.MISSION, conn.autopilot):
+        return None  # the vehicle flies a mission that is not our plan: its items mean nothing to seq_map
+    world = inflight.world_of(mem.new_fence, mem.home, mem.params, config)
+    if world is None or inflight.inside_zone(state, world, mem.home) is not None:
+        return None  # the pass refuses the fence, or tells of the vehicle inside a zone (CRITICAL)
+    try:
+        limits = vehicle_limits(conn.autopilot, mem.params, config.limits)
+    except LimitsError:
+        return None
+    buffer_m = corner_buffer_m(limits.kind, mem.params, limits.speed_ms)
+    added = new_zones(world, inflight.world_of(mem.seen_fence or [], mem.home, mem.params, config))
+    here = _enu(state, mem.home)
+    assert state.mission is not None
+    ahead = route_ahead(mem.seen_mission, state.mission.seq, here, mem.home)
+    # From here on the new fence is known: the watch does not react to it again; the operator's
+    # mission is replanned round it once the vehicle has landed, unless the replan below does it now.
+    mem.seen_fence, mem.fence_id, mem.deferred = list(mem.new_fence), mem.new_fence_id, why
+    if clear_of(added, ahead, world.clearance_m + buffer_m):
+        log.info("fence changed in flight: the route ahead (%d points) is clear of the new zones", len(ahead))
+        return "deferred", route_kept(len(added.zones)), None
+    hold = hold_for(conn.autopilot, mem.params)
+    if not hold.stops:
+        reach = np.vstack([here, here + _velocity(state) * PLANE_LEAD_S])
+        if not disk_clear(world, reach, hold.loiter_radius_m + buffer_m):
+            return (
+                "refused",
+                no_hold(f"the {hold.loiter_radius_m:.0f} m loiter circle here is not clear"),
+                None,
+            )
+    t0 = time.monotonic()
+    return await _replan(conn, service, hold, world, buffer_m, t0, read_vehicle, plan_vehicle)
+
+
+async def _replan(
+    conn: Connection,
+    service: Any,
+    hold: Hold,
+    world: FenceWorld,
+    buffer_m: float,
+    t0: float,
+    read_vehicle,
+    plan_vehicle,
+):
+    mem, config = service.memory, service.config
+    try:
+        await _mode(conn, hold.mode)
+        held = await _held(conn, hold)
+        snap = await read_vehicle(conn)
+    except LinkError as exc:
+        return "failed", await _safe(conn, hold, f"could not hold the vehicle: {exc}"), None
     assert held.position is not None and held.mission is not None
-    world = inflight.world_of(snap.fence, snap.home, snap.params, config)
-    zone = inflight.inside_zone(held, world, snap.home) if world is not None else None
+    mem.seen_fence, mem.fence_id = list(snap.fence), snap.fence_id
+    mem.home, mem.params, mem.counts = snap.home, snap.params, (len(snap.mission), len(snap.fence))
+    world = inflight.world_of(snap.fence, snap.home, snap.params, config) or world
+    zone = inflight.inside_zone(held, world, snap.home)
     if zone is not None:
-        return False, inflight.in_zone(zone, held), None
-    source, seq_map = memory.source, memory.seq_map
+        return "deferred", inflight.in_zone(zone, held), None
+    if not hold.stops and not disk_clear(
+        world, _enu(held, snap.home)[None, :], hold.loiter_radius_m + buffer_m
+    ):
+        return (
+            "failed",
+            await _safe(conn, hold, "the loiter circle where the plane is held is not clear"),
+            None,
+        )
+    source, seq_map = mem.source, mem.seq_map
     c = continuation(source, seq_map, held.mission.seq)
     if c is None:
-        return False, await _safe(conn, f"item {held.mission.seq} is past the operator's last waypoint"), None
+        return (
+            "failed",
+            await _safe(conn, hold, f"item {held.mission.seq} is past the operator's last waypoint"),
+            None,
+        )
     p = held.position
     new_source = with_vehicle_waypoint(source, c, p.lat_deg, p.lon_deg, p.rel_alt_m)
     try:
-        planned = await asyncio.to_thread(plan_fn, new_source)
+        planned = await asyncio.to_thread(plan_vehicle, snap, config, new_source)
     except Exception as exc:  # PlanRefused or a planner error: nothing sent, the vehicle held
-        return False, await _safe(conn, f"not planned from the vehicle: {exc}"), None
-    resume = planned.mission.seq_map[c] + 1  # the first item after the held position
+        return "failed", await _safe(conn, hold, f"not planned from the vehicle: {exc}"), None
+    at_vehicle = planned.mission.seq_map[c]
+    resume = at_vehicle + 1 if hold.stops else at_vehicle
     items = planned.items_for(snap.autopilot)
     try:
         outcome = await upload_verified(
@@ -195,26 +342,17 @@ async def _run(conn: Connection, snap, memory, config, plan_fn, t_change: float)
             keep_backups=config.backup.keep,
         )
     except (LinkError, OSError) as exc:
-        return False, await _safe(conn, f"upload: {exc}"), planned
+        return "failed", await _safe(conn, hold, f"upload: {exc}"), planned
     if outcome.status is not UploadStatus.UPLOADED:
-        return False, await _safe(conn, f"upload not verified: {outcome.detail}"), planned
-    memory.ours, memory.seen_mission = items, list(outcome.stored) or items
-    memory.mission_id = outcome.mission_id
-    memory.seq_map = {o: planned.mission.seq_map[o if o < c else o + 1] for o in seq_map}
+        return "failed", await _safe(conn, hold, f"upload not verified: {outcome.detail}"), planned
+    mem.ours, mem.seen_mission = items, list(outcome.stored) or items
+    mem.mission_id = outcome.mission_id
+    mem.seq_map = {o: planned.mission.seq_map[o if o < c else o + 1] for o in seq_map}
+    mem.deferred = None
+    own_uploads.remember(mem, items, source)  # ours, planned from the operator's mission
     try:
         await _set_current(conn, resume)
-        await _mode(conn, COPTER_AUTO)
+        await _mode(conn, hold.auto)
     except LinkError as exc:
-        return False, await _safe(conn, f"resuming at item {resume}: {exc}"), planned
-    rep = replanned(resume, c, time.monotonic() - t_change, planned.summary.inserted)
-    return True, rep, planned
-
-
-async def _safe(conn: Connection, detail: str) -> report.Report:
-    """BRAKE again (best effort) and the CRITICAL report."""
-    try:
-        await _mode(conn, COPTER_BRAKE)
-    except LinkError as exc:
-        detail += f"; BRAKE not confirmed: {exc}"
-    log.critical("in-flight replan failed: %s", detail)
-    return failed(detail)
+        return "failed", await _safe(conn, hold, f"resuming at item {resume}: {exc}"), planned
+    return "uploaded", replanned(resume, c, time.monotonic() - t0, planned.summary.inserted), planned

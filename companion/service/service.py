@@ -42,8 +42,8 @@ from companion.mavlink.connection import ConnectConfig, Connection, connect
 from companion.mavlink.errors import LinkError
 from companion.mavlink.heartbeat import Autopilot, Flavour, HeartbeatError, HeartbeatResult
 from companion.mavlink.items import MissionItem
-from companion.mavlink.link import from_system
 from companion.mavlink.mission import MissionError, MissionResult, MissionType, TransferConfig
+from companion.mavlink.mission_count import plan_count
 from companion.mavlink.params import ParamConfig
 from companion.mavlink.signing import SigningConfig
 from companion.mavlink.telemetry import MissionCurrent
@@ -228,28 +228,6 @@ def _ardupilot_home(autopilot: Autopilot, mission: list[MissionItem]) -> GeoPoin
     return GeoPoint(h.lat_deg, h.lon_deg, h.alt_m)
 
 
-async def plan_count(
-    conn: Connection, mission_type: MissionType, timeout_s: float = 1.5, retries: int = 2
-) -> int | None:
-    """The number of items of a plan (MISSION_COUNT only, no items): a cheap change check. None: no answer."""
-    ap = conn.autopilot
-    is_vehicle = from_system(ap.system_id, ap.component_id)
-
-    def match(msg) -> bool:
-        return is_vehicle(msg) and int(getattr(msg, "mission_type", 0)) == int(mission_type)
-
-    with conn.link.subscribe("MISSION_COUNT", predicate=match) as sub:
-        for _ in range(retries + 1):
-            conn.link.send(
-                conn.link.mav.mission_request_list_encode(ap.system_id, ap.component_id, int(mission_type))
-            )
-            try:
-                return int((await sub.get(timeout_s)).count)
-            except TimeoutError:
-                continue
-    return None
-
-
 # ---------------------------------------------------------------- the service
 
 
@@ -267,6 +245,10 @@ class _Memory:
     polls: int = 0
     deferred: str | None = None  # why a replan waits for the vehicle to land or disarm
     seq_map: dict[int, int] | None = None  # operator's seq -> seq in `ours` (in-flight replan)
+    new_fence: list[MissionItem] | None = None  # a changed fence as the watch downloaded it
+    new_fence_id: int = 0
+    home: GeoPoint | None = None  # home and parameters as last read
+    params: dict[str, float] | None = None
     uploads: list[tuple[list[MissionItem], list[MissionItem]]] = field(default_factory=list)  # own_uploads
 
 
@@ -277,7 +259,7 @@ class Service:
         self.config = config
         self._connect = connect_fn
         self.memory = _Memory()
-        self.passes: list[PassResult] = []  # every pass's result, in order (tests and status)
+        self.passes: list[PassResult] = report.Recent()  # the last passes' results, in order
         self.connection: Connection | None = None
 
     # ---- one pass ----
@@ -304,6 +286,7 @@ class Service:
         source = mine if mine is not None else snap.mission_with_home
         mem.seen_mission, mem.seen_fence = list(snap.mission), list(snap.fence)
         mem.mission_id, mem.fence_id = snap.mission_id, snap.fence_id
+        mem.home, mem.params = snap.home, snap.params
         mem.counts = (len(snap.mission), len(snap.fence))
         log.info(
             "vehicle: %s %s, %d parameters, home %.7f %.7f %.1f m, fence %d items, mission %d items%s",
@@ -451,8 +434,6 @@ class Service:
             planned.world if planned else inflight.world_of(snap.fence, snap.home, snap.params, self.config)
         )
         d = inflight.decide(state, self.config.inflight.policy, world, snap.home, why, planned is None)
-        if done := await replan.attempt(conn, snap, state, d, self, planned, plan_vehicle):
-            return self._finish(conn, PassResult(PassStatus(done[0]), done[1], done[2], timings_s=timings))
         if d.verdict is Verdict.DEFER:
             self.memory.deferred = why or "mission or fence changed"
         if d.report is None:
@@ -512,6 +493,7 @@ class Service:
             got = await conn.mission.download_with_id(MissionType.FENCE)
             if mem.seen_fence is None or not plans_equal(mem.seen_fence, got.items, MissionType.FENCE):
                 reasons.append("new fence")
+                mem.new_fence, mem.new_fence_id = list(got.items), got.opaque_id
             mem.fence_id = mem.fence_id if reasons else got.opaque_id  # a new fence's: the pass that reads it
         if suspect_mission:
             got = await conn.mission.download_with_id(MissionType.MISSION)
@@ -539,6 +521,9 @@ class Service:
             why = await self.changed(conn)
             if why:
                 log.info("%s from the ground station: replanning", why)
+                if done := await replan.react(conn, self, why, read_vehicle, plan_vehicle):
+                    self._finish(conn, PassResult(PassStatus(done[0]), done[1], done[2]))
+                    continue
                 await self.one_pass(conn, why=why)
             elif self.memory.deferred is not None:
                 state = await read_flight_state(conn)
