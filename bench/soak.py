@@ -21,7 +21,7 @@ import os
 import sys
 import tempfile
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -46,9 +46,34 @@ def fds() -> int:
     return len(os.listdir("/proc/self/fd"))
 
 
-def _zones(passes) -> list[int]:
+@dataclass(frozen=True)
+class PassFacts:
+    """What the soak counts of one pass (the service keeps only its last few results)."""
+
+    status: PassStatus
+    zones: int | None  # the verified plan's zone count (None: no verified plan)
+    uploaded: bool
+    total_s: float
+
+
+def _facts(p) -> PassFacts:
+    verified = p.status is PassStatus.UPLOADED and p.planned
+    zones = len(p.planned.world.zones) if verified else None
+    return PassFacts(p.status, zones, p.upload is not None and p.upload.ok, p.timings_s.get("total", 0.0))
+
+
+async def _record(service: Service, out: list[PassFacts]) -> None:
+    """Append the facts of every new pass to `out`, by the service's count of passes ever kept."""
+    while True:
+        new = service.passes.appended - len(out)
+        if new > 0:
+            out.extend(_facts(p) for p in list(service.passes)[-new:])
+        await asyncio.sleep(0.2)
+
+
+def _zones(passes: list[PassFacts]) -> list[int]:
     """The zone count of every verified plan, in order."""
-    return [len(p.planned.world.zones) for p in passes if p.status is PassStatus.UPLOADED and p.planned]
+    return [p.zones for p in passes if p.zones is not None]
 
 
 def _fences():
@@ -74,13 +99,15 @@ async def soak(minutes: float, interval_s: float, loss: float) -> dict[str, floa
         service = Service(cfg)
         stop = asyncio.Event()
         task = asyncio.create_task(service.run(stop))
+        passes: list[PassFacts] = []
+        recorder = asyncio.create_task(_record(service, passes))
         t_end = time.monotonic() + minutes * 60
         changes = 0
         rss0 = fd0 = None
         t_start = time.monotonic()
         try:
             async with asyncio.timeout(120):
-                while not service.passes:
+                while not passes:
                     await asyncio.sleep(0.1)
             sim.faults.drop_in = sim.faults.drop_out = loss
             k = 0
@@ -92,26 +119,24 @@ async def soak(minutes: float, interval_s: float, loss: float) -> dict[str, floa
                 changes += 1
                 await asyncio.sleep(min(interval_s, max(0.0, t_end - time.monotonic())))
             # the last change's pass may still run: wait (90 s at most) for the plan of the last fence
-            want = _zones(service.passes[:1])[0] + k % 2  # fences[1] has one zone more than fences[0]
+            want = _zones(passes[:1])[0] + k % 2  # fences[1] has one zone more than fences[0]
             with contextlib.suppress(TimeoutError):
                 async with asyncio.timeout(90):
-                    while (_zones(service.passes) or [None])[-1] != want:
+                    while (_zones(passes) or [None])[-1] != want:
                         await asyncio.sleep(0.2)
         finally:
             stop.set()
             await asyncio.wait_for(task, 30)
+            await asyncio.sleep(0.3)  # the recorder sees the last pass
+            recorder.cancel()
             await sim.stop()
-        statuses = [p.status for p in service.passes]
+        statuses = [p.status for p in passes]
         # every verified plan's zone count: the fence alternates 5 / 6 zones, so a plan for a new fence
         # shows as a change of count; the same count twice running is a replan with nothing new behind it
-        zones = [
-            len(p.planned.world.zones)
-            for p in service.passes
-            if p.status is PassStatus.UPLOADED and p.planned
-        ]
+        zones = _zones(passes)
         replanned = sum(1 for a, b in zip(zones, zones[1:]) if a != b)
         own_replans = sum(1 for a, b in zip(zones, zones[1:]) if a == b)
-        pass_s = [p.timings_s.get("total", 0.0) for p in service.passes]
+        pass_s = [p.total_s for p in passes]
         if rss0 is None:
             rss0, fd0 = rss_mb(), fds()
         return {
@@ -122,7 +147,7 @@ async def soak(minutes: float, interval_s: float, loss: float) -> dict[str, floa
             "changes merged (a newer one came while a pass ran)": changes - replanned,
             "slowest pass s": round(max(pass_s, default=0.0), 1),
             "passes": len(statuses),
-            "verified uploads": sum(1 for p in service.passes if p.upload is not None and p.upload.ok),
+            "verified uploads": sum(1 for p in passes if p.uploaded),
             "replans of its own upload": own_replans,
             "restored": statuses.count(PassStatus.RESTORED),
             "failed": statuses.count(PassStatus.FAILED),

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TypeVar
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -23,6 +24,24 @@ INFO = mavlink.MAV_SEVERITY_INFO
 NOTICE = mavlink.MAV_SEVERITY_NOTICE
 WARNING = mavlink.MAV_SEVERITY_WARNING
 CRITICAL = mavlink.MAV_SEVERITY_CRITICAL
+KEEP_PASSES = 8  # pass results the service keeps (status, tests): each holds its planned world
+
+T = TypeVar("T")
+
+
+class Recent(list[T]):
+    """A list that keeps only its last `keep` items, so a service running for months holds bounded
+    memory; `appended` counts every item ever added (a watcher finds the new ones by it)."""
+
+    def __init__(self, keep: int = KEEP_PASSES) -> None:
+        super().__init__()
+        self.keep = keep
+        self.appended = 0
+
+    def append(self, item: T) -> None:
+        super().append(item)
+        self.appended += 1
+        del self[: -self.keep]
 
 
 @dataclass(frozen=True)
