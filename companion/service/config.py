@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -127,40 +128,55 @@ _SECTIONS: dict[str, type] = {
 }
 
 
-def _coerce(section: str, key: str, value: Any, default: Any, annotation: str) -> Any:
+def _show(value: Any) -> str:
+    """A value for a message: its repr, cut short (a 5000-digit number or a deep list stays one line)."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _where(section: str, key: Any) -> str:
+    """The dotted name of a key as the file spells it (quoted when it is not a plain word)."""
+    name = key if isinstance(key, str) and key.isprintable() and key.strip() == key and key else repr(key)
+    return f"{section}.{name}" if section else name
+
+
+def _coerce(where: str, value: Any, annotation: str) -> Any:
     """Check a TOML value against the field's type (as written in the dataclass)."""
-    where = f"{section}.{key}" if section else key
     if annotation == "bool":
         if not isinstance(value, bool):
-            raise ConfigError(f"{where}: expected true or false, got {value!r}")
+            raise ConfigError(f"{where}: expected true or false, got {_show(value)}")
         return value
     if "float" in annotation:
         if annotation.endswith("| None") and value is None:
             return None
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where}: expected a number, got {value!r}")
-        return float(value)
+            raise ConfigError(f"{where}: expected a number, got {_show(value)}")
+        try:
+            return float(value)
+        except OverflowError:
+            raise ConfigError(f"{where}: {_show(value)} is too large for a number") from None
     if annotation.startswith("int"):
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where}: expected an integer, got {value!r}")
+            raise ConfigError(f"{where}: expected an integer, got {_show(value)}")
         return value
     if annotation.startswith("str"):
         if not isinstance(value, str):
-            raise ConfigError(f"{where}: expected a string, got {value!r}")
+            raise ConfigError(f"{where}: expected a string, got {_show(value)}")
         return value
     return value
 
 
 def _section(section: str, cls: type, table: Any) -> Any:
     if not isinstance(table, dict):
-        raise ConfigError(f"[{section}] must be a table")
+        raise ConfigError(
+            f"[{section}]: must be a table ([{section}] and key = value lines), got {_show(table)}"
+        )
     known = {f.name: f for f in fields(cls)}
     values = {}
     for key, value in table.items():
         if key not in known:
-            raise ConfigError(f"{section}.{key}: unknown key (known: {', '.join(sorted(known))})")
-        f = known[key]
-        values[key] = _coerce(section, key, value, f.default, str(f.type))
+            raise ConfigError(f"{_where(section, key)}: unknown key (known: {', '.join(sorted(known))})")
+        values[key] = _coerce(_where(section, key), value, str(known[key].type))
     return cls(**values)
 
 
@@ -173,13 +189,34 @@ def config_from_dict(doc: dict[str, Any]) -> ServiceConfig:
             changes[key] = _section(key, _SECTIONS[key], value)
         elif key == "log_level":
             if not isinstance(value, str):
-                raise ConfigError(f"log_level: expected a string, got {value!r}")
+                raise ConfigError(f"log_level: expected a string, got {_show(value)}")
             changes[key] = value.upper()
         else:
-            raise ConfigError(f"{key}: unknown section (known: {', '.join(sorted(_SECTIONS))}, log_level)")
+            known = f"{', '.join(sorted(_SECTIONS))}, log_level"
+            raise ConfigError(f"{_where('', key)}: unknown section (known: {known})")
     cfg = replace(cfg, **changes)
     validate(cfg)
     return cfg
+
+
+MAX_FILE_BYTES = 1 << 20  # a configuration is a few hundred bytes; more is the wrong file
+
+
+def _read_text(p: Path) -> str:
+    """The file's text; a file that is too big, or not UTF-8, is refused before TOML sees it."""
+    try:
+        with p.open("rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read: {exc.strerror or exc}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ConfigError(f"{p}: over {MAX_FILE_BYTES} bytes, not a configuration file")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{p}: not UTF-8 text (TOML files are UTF-8): byte 0x{raw[exc.start]:02x} at offset {exc.start}"
+        ) from None
 
 
 def load_config(path: str | Path | None) -> ServiceConfig:
@@ -187,49 +224,138 @@ def load_config(path: str | Path | None) -> ServiceConfig:
     if path is None:
         return ServiceConfig()
     p = Path(path)
+    text = _read_text(p)
     try:
-        doc = tomllib.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read: {exc.strerror}") from None
+        doc = tomllib.loads(text)
+    except RecursionError:
+        raise ConfigError(f"{p}: not valid TOML: arrays or tables nested too deeply") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from None
+    except ValueError:  # an integer of more digits than Python converts (sys.get_int_max_str_digits)
+        raise ConfigError(f"{p}: not valid TOML: an integer of over 4300 digits") from None
     return config_from_dict(doc)
 
 
+# ---------------------------------------------------------------- rules
+
+DAY_S = 86400.0  # the longest timeout, interval or back-off a field takes
+MAX_M = 1e6  # the longest distance a field takes (1000 km: far past any flight)
+MAX_COUNT = 1_000_000  # the largest count (retries, attempts, backups kept, polls)
+PARAM_ID_LEN = 16  # a MAVLink parameter name has at most 16 characters
+
+INFLIGHT_POLICIES = ("defer", "refuse", "replan")
+LOG_LEVELS = ("DEBUG", "INFO", "WARNING", "ERROR")
+
+Rule = tuple[Callable[[Any], bool], str]
+
+
+def _num(v: float) -> str:
+    return f"{int(v)}" if v == int(v) else f"{v:g}"
+
+
+def _range(lo: float, hi: float, unit: str = "", *, open_lo: bool = False) -> Rule:
+    """A rule: lo <= v <= hi (lo < v when open_lo); NaN and infinities break it."""
+    unit = f" {unit}" if unit else ""
+    if open_lo:
+        return (lambda v: lo < v <= hi), f"must be over {_num(lo)} and at most {_num(hi)}{unit}"
+    return (lambda v: lo <= v <= hi), f"must be {_num(lo)} .. {_num(hi)}{unit}"
+
+
+def _optional(rule: Rule) -> Rule:
+    check, text = rule
+    return (lambda v: v is None or check(v)), f"{text} (or left out)"
+
+
+def _param_name(v: Any) -> bool:
+    return v is None or (0 < len(v) <= PARAM_ID_LEN and v.isascii() and v.isprintable())
+
+
+SECONDS = _range(0, DAY_S, "s", open_lo=True)
+METRES = _range(0, MAX_M, "m")
+SCALE = _range(0, 1e9, open_lo=True)
+PARAM: Rule = (_param_name, f"must be a parameter name of 1..{PARAM_ID_LEN} printable ASCII characters")
+NONEMPTY: Rule = (lambda v: bool(v.strip()) and "\0" not in v, "must be a non-empty string without NUL")
+
+
+def _url_problem(url: str) -> str | None:
+    """Why the connection string cannot be opened, or None (the link's own parser says)."""
+    from companion.mavlink.errors import ConnectError
+    from companion.mavlink.transport import parse_url
+
+    try:
+        parse_url(url)
+    except ConnectError as exc:
+        return exc.detail or str(exc)
+    return None
+
+
+#: section.key -> rule, checked by `validate` after the types (and after flags, which skip the types).
+RULES: dict[str, Rule] = {
+    "connection.url": (
+        lambda v: "\0" not in v and _url_problem(v) is None,
+        "is not a connection string (use "
+        "udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT or /dev/ttyX,BAUD)",
+    ),
+    "connection.system_id": _range(1, 255),
+    "connection.component_id": _range(1, 255),
+    "connection.target_system": _range(0, 255),
+    "connection.signing_key_file": ((lambda v: "\0" not in v), "must be a path without NUL (or empty)"),
+    "connection.heartbeat_timeout_s": SECONDS,
+    "connection.transfer_timeout_s": SECONDS,
+    "connection.transfer_retries": _range(0, 1000),
+    "connection.param_timeout_s": SECONDS,
+    "planning.margin_m": METRES,
+    "planning.circle_sagitta_m": _range(0, MAX_M, "m", open_lo=True),
+    "limits.r1_m": _optional(METRES),
+    "limits.r2_m": _optional(METRES),
+    "limits.speed_ms": _optional(_range(0, 1000, "m/s", open_lo=True)),
+    "limits.r1_param": PARAM,
+    "limits.r2_param": PARAM,
+    "limits.speed_param": PARAM,
+    "limits.r1_scale": SCALE,
+    "limits.r2_scale": SCALE,
+    "limits.speed_scale": SCALE,
+    "limits.clearance_m": METRES,
+    "upload.attempts": _range(1, 1000),
+    "upload.restore_attempts": _range(1, 1000),
+    "upload.restore_backoff_s": _range(0, DAY_S, "s"),
+    "watch.poll_interval_s": SECONDS,
+    "watch.full_check_every": _range(1, MAX_COUNT),
+    "watch.backoff_initial_s": SECONDS,
+    "watch.backoff_max_s": SECONDS,
+    "backup.dir": NONEMPTY,
+    "backup.keep": _range(0, MAX_COUNT),
+    "inflight.policy": ((lambda v: v in INFLIGHT_POLICIES), 'must be "defer", "refuse" or "replan"'),
+}
+
+
+def _broken(where: str, value: Any, rule: Rule) -> str | None:
+    """The message when `value` breaks `rule`, else None (a comparison that raises breaks it too)."""
+    check, text = rule
+    try:
+        ok = check(value)
+    except (TypeError, ValueError):
+        ok = False
+    return None if ok else f"{where}: {_show(value)} {text}"
+
+
 def validate(cfg: ServiceConfig) -> None:
-    """Rules a type check cannot express."""
-    c = cfg.connection
-    if not 1 <= c.system_id <= 255:
-        raise ConfigError(f"connection.system_id: {c.system_id} must be 1..255")
-    if not 1 <= c.component_id <= 255:
-        raise ConfigError(f"connection.component_id: {c.component_id} must be 1..255")
-    if not 0 <= c.target_system <= 255:
-        raise ConfigError(f"connection.target_system: {c.target_system} must be 0..255")
-    for name in ("heartbeat_timeout_s", "transfer_timeout_s", "param_timeout_s"):
-        if not getattr(c, name) > 0:
-            raise ConfigError(f"connection.{name}: must be positive")
-    if c.transfer_retries < 0:
-        raise ConfigError("connection.transfer_retries: must be >= 0")
-    if not cfg.planning.margin_m >= 0:
-        raise ConfigError(f"planning.margin_m: {cfg.planning.margin_m} must be >= 0")
-    if not cfg.planning.circle_sagitta_m > 0:
-        raise ConfigError("planning.circle_sagitta_m: must be positive")
-    if cfg.upload.attempts < 1 or cfg.upload.restore_attempts < 1:
-        raise ConfigError("upload.attempts and upload.restore_attempts: must be >= 1")
+    """The value rules (`RULES`) and the rules between fields; raises ConfigError naming the key."""
+    for where, rule in RULES.items():
+        section, key = where.split(".")
+        problem = _broken(where, getattr(getattr(cfg, section), key), rule)
+        if problem:
+            raise ConfigError(problem)
     w = cfg.watch
-    if not (w.poll_interval_s > 0 and w.backoff_initial_s > 0 and w.backoff_max_s >= w.backoff_initial_s):
-        raise ConfigError(
-            "watch: poll_interval_s and backoff_initial_s must be positive, "
-            "backoff_max_s >= backoff_initial_s"
-        )
-    if w.full_check_every < 1:
-        raise ConfigError("watch.full_check_every: must be >= 1")
-    if cfg.backup.keep < 0:
-        raise ConfigError("backup.keep: must be >= 0")
-    if cfg.inflight.policy not in ("defer", "refuse", "replan"):
-        raise ConfigError(f'inflight.policy: {cfg.inflight.policy!r} is not "defer", "refuse" or "replan"')
-    if cfg.log_level not in ("DEBUG", "INFO", "WARNING", "ERROR"):
-        raise ConfigError(f"log_level: {cfg.log_level!r} is not DEBUG, INFO, WARNING or ERROR")
+    if not w.backoff_max_s >= w.backoff_initial_s:
+        raise ConfigError(f"watch.backoff_max_s: {w.backoff_max_s:g} must be >= watch.backoff_initial_s")
+    from planner.planning import methods
+
+    if cfg.planning.method not in methods():
+        known = ", ".join(sorted(methods()))
+        raise ConfigError(f"planning.method: {_show(cfg.planning.method)} is not a planner method ({known})")
+    if cfg.log_level not in LOG_LEVELS:
+        raise ConfigError(f"log_level: {_show(cfg.log_level)} is not DEBUG, INFO, WARNING or ERROR")
 
 
 # ---------------------------------------------------------------- command line
