@@ -11,7 +11,8 @@ item (by its index in the plan and its seq) that breaks a rule:
   the autopilot: the command is a MAV_CMD and the frame a MAV_FRAME of the
   dialect, seq within 0..65535, params 1-4 NaN (QGC's "unchanged") or finite
   within float32's range, the altitude finite within float32's range, the
-  x/y of a local frame within int32. A value that does not fit would fail in
+  x/y of a local frame within int32, and of a global frame (any command's)
+  finite and within int32 once scaled by 1e7. A value that does not fit would fail in
   the middle of the transfer (pymavlink cannot pack it) or be refused by the
   vehicle item by item, leaving a partial plan.
 
@@ -58,6 +59,16 @@ def _wire_problem(item: MissionItem) -> str | None:
     return None
 
 
+def _global_xy_problem(item: MissionItem) -> str | None:
+    """Why a global frame's x/y (any command's, a DO_JUMP's too) cannot be scaled into int32, or None."""
+    if not item.is_global:
+        return None
+    for name, v in (("x (latitude)", item.lat_deg), ("y (longitude)", item.lon_deg)):
+        if not (math.isfinite(v) and abs(v) * 1e7 < 2**31):
+            return f"{name} {v!r} is NaN, infinite or does not fit the wire (int32 of 1e-7 degrees)"
+    return None
+
+
 def _position_problem(item: MissionItem) -> str | None:
     lat, lon, alt = item.lat_deg, item.lon_deg, item.alt_m
     if not (math.isfinite(lat) and math.isfinite(lon)):
@@ -81,10 +92,10 @@ def validate_items(items: Sequence[MissionItem], mission_type: int) -> None:
             raise InputError(f"{where}: command {item.command} is not a fence command")
         if kind == "rally" and item.command != CMD_RALLY:
             raise InputError(f"{where}: command {item.command} is not a rally point ({CMD_RALLY})")
-        if kind != "mission" or item.is_position:
-            problem = _position_problem(item)
-            if problem is not None:
-                raise InputError(f"{where}: {problem}")
+        problem = _position_problem(item) if kind != "mission" or item.is_position else None
+        problem = problem or _global_xy_problem(item)
+        if problem is not None:
+            raise InputError(f"{where}: {problem}")
 
 
 #: Two fence vertices closer than this are a repeated vertex; a vertex closer than this to the
