@@ -1,0 +1,47 @@
+"""The `companion` console script and `python -m companion`: an interrupt at any moment is one line.
+
+The modules take about a second to load, and SIGINT (or SIGTERM) while they do would print a
+KeyboardInterrupt traceback from whichever import it hit. `main` installs its handlers before it
+imports anything of the companion's; `companion.cli.main` then puts the usual handling back, and
+an interrupt that still escapes it (parsing the arguments, printing --help) is caught here too.
+Exit status 130 for SIGINT, 143 for SIGTERM, with one line on stderr.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+
+
+class _Interrupted(BaseException):
+    """A signal while loading: a BaseException, so no `except Exception` in an import swallows it."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _stop_while_loading(signum: int, frame: object) -> None:
+    raise _Interrupted(signum)
+
+
+def _quiet_exit(signum: int) -> int:
+    """One line on stderr (written directly: a print could be the call the signal interrupted)."""
+    word = "interrupted" if signum == signal.SIGINT else "terminated"
+    os.write(2, f"companion: {word}\n".encode())
+    return 128 + signum
+
+
+def main() -> int:
+    signal.signal(signal.SIGINT, _stop_while_loading)
+    signal.signal(signal.SIGTERM, _stop_while_loading)
+    try:
+        from companion.cli.main import main as cli_main
+
+        return cli_main()
+    except _Interrupted as exc:
+        return _quiet_exit(exc.signum)
+    except KeyboardInterrupt:
+        return _quiet_exit(signal.SIGINT)
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the process is ending: a late Ctrl-C is no traceback

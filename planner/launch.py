@@ -1,0 +1,49 @@
+"""The `planner` console script and `python -m planner`: an interrupt at any moment is one line.
+
+The modules take about a second to load, and SIGINT (or SIGTERM) while they do would print a
+KeyboardInterrupt traceback from whichever import it hit. `main` installs its handlers before it
+imports anything of the planner's (`planner/__init__.py` loads its names lazily), and
+then takes SIGINT as KeyboardInterrupt again: one while planning or printing is caught here too.
+Exit status 130 for SIGINT, 143 for SIGTERM, with one line on stderr.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+
+
+class _Interrupted(BaseException):
+    """A signal while loading: a BaseException, so no `except Exception` in an import swallows it."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _stop_while_loading(signum: int, frame: object) -> None:
+    raise _Interrupted(signum)
+
+
+def _quiet_exit(signum: int) -> int:
+    """One line on stderr (written directly: a print could be the call the signal interrupted)."""
+    word = "interrupted" if signum == signal.SIGINT else "terminated"
+    os.write(2, f"planner: {word}\n".encode())
+    return 128 + signum
+
+
+def main() -> int:
+    signal.signal(signal.SIGINT, _stop_while_loading)
+    signal.signal(signal.SIGTERM, _stop_while_loading)
+    try:
+        from planner.cli import main as cli_main
+
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        return cli_main()
+    except _Interrupted as exc:
+        return _quiet_exit(exc.signum)
+    except KeyboardInterrupt:
+        return _quiet_exit(signal.SIGINT)
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the process is ending: a late Ctrl-C is no traceback
