@@ -21,9 +21,11 @@ from shapely.geometry import LineString, Point
 
 from companion.geo.geodesy import enu_to_geodetic, horizontal_to_enu
 from companion.mavlink.items import MissionItem
+from companion.mavlink.mission import MissionType
 from companion.service import report
 from companion.service.service import PassStatus, Service
 from companion.sim import SimConfig, SimVehicle
+from companion.transfer.compare import plans_equal
 
 COPTER_LOITER = 5
 
@@ -280,3 +282,84 @@ async def test_replan_that_cannot_set_the_current_item_leaves_the_copter_held(fl
     await asyncio.sleep(1.5)
     assert sim.flight.custom_mode == 17 and sim.flight.armed and not sim.auto  # BRAKE, still in the air
     assert (sim.state.east_m, sim.state.north_m) == held
+
+
+@pytest.mark.parametrize("flight", ["replan"], indirect=True)
+async def test_replan_under_twenty_percent_loss_flies_the_old_route_or_the_new_never_a_mixture(
+    flight: Flight,
+):
+    """20 % of the messages lost each way from the fence change on: either the replan lands (the vehicle flies
+    the new plan, whole, round the circle) or it fails and the copter stays held in BRAKE; never AUTO on a
+    mission that is neither the old plan nor the new one."""
+    f, plan = flight, demo_plan()
+    sim, service = f.sim, f.service
+    sim.flight.time_scale = 10.0
+    await wait_for(lambda: abs(sim.state.north_m - 200.0) < 5.0 and 450.0 < sim.state.east_m < 560.0, 90)
+    sim.flight.time_scale = 1.0
+    zone = circle_between(operator_item(plan, 3), operator_item(plan, 5))
+    t_sim0 = sim.state.t_s
+    _, before, _ = await change_fence_in_flight(f, zone)
+    sim.faults.drop_in = sim.faults.drop_out = 0.2
+    await wait_for(lambda: len(service.passes) >= 2, 90)
+    sim.faults.clear()
+    done = service.passes[1]
+    print(f"replan under 20 % loss: {done.status.value}: {done.report.log}")
+    if done.status is PassStatus.UPLOADED:
+        assert sim.flight.in_auto and plans_equal(service.memory.ours, sim.mission, MissionType.MISSION, None)
+        sim.flight.time_scale = 10.0
+        target = operator_item(plan, 5)
+        te, tn = horizontal_to_enu(target.lat_deg, target.lon_deg, plan.home)
+        await wait_for(
+            lambda: math.dist((sim.state.east_m, sim.state.north_m), (float(te), float(tn))) < 3.0, 60
+        )
+        e, n = horizontal_to_enu(zone.lat_deg, zone.lon_deg, plan.home)
+        circle = Point(float(e), float(n)).buffer(40.0, quad_segs=128)
+        xy = [horizontal_to_enu(p.lat_deg, p.lon_deg, plan.home) for p in sim.flight.track if p.t_s >= t_sim0]
+        pts = [Point(float(x), float(y)) for x, y in xy]
+        assert not any(circle.contains(p) for p in pts)
+        assert min(circle.exterior.distance(p) for p in pts) >= 5.0 - 1.0
+    else:
+        assert done.status is PassStatus.FAILED and done.report.severity == report.CRITICAL, done.report.log
+        await asyncio.sleep(1.0)
+        assert sim.flight.custom_mode == 17 and not sim.auto, "a failed replan must leave the copter held"
+        assert sim.mission == before or plans_equal(
+            service.memory.ours, sim.mission, MissionType.MISSION, None
+        )
+
+
+@pytest.mark.parametrize("flight", ["replan"], indirect=True)
+async def test_replan_of_an_armed_copter_not_in_auto_keeps_its_mode_and_sets_the_continuation(flight: Flight):
+    """The copter hovers in LOITER on a lane when a circle appears ahead: the mission is replanned from where it
+    is without a mode change; the current item is the waypoint there, so that AUTO goes round the circle."""
+    f, plan = flight, demo_plan()
+    sim, service = f.sim, f.service
+    sim.flight.time_scale = 10.0
+    await wait_for(lambda: abs(sim.state.north_m - 200.0) < 5.0 and 450.0 < sim.state.east_m < 560.0, 90)
+    sim.flight.time_scale = 1.0
+    assert sim.flight.set_mode(COPTER_LOITER) == mavlink.MAV_RESULT_ACCEPTED
+    zone = circle_between(operator_item(plan, 3), operator_item(plan, 5))
+    t_sim0 = sim.state.t_s
+    await change_fence_in_flight(f, zone)
+    await wait_for(lambda: len(service.passes) >= 2, 60)
+    done = service.passes[1]
+    assert done.status is PassStatus.UPLOADED, done.report.log
+    resume = int(done.report.text.rsplit(" ", 1)[1])
+    assert sim.flight.custom_mode == COPTER_LOITER and not sim.auto, "the mode was changed"
+    assert sim.current_seq == resume
+    assert sim.flight.set_mode(3) == mavlink.MAV_RESULT_ACCEPTED  # the operator: AUTO
+    sim.flight.time_scale = 10.0
+    target = operator_item(plan, 5)
+    te, tn = horizontal_to_enu(target.lat_deg, target.lon_deg, plan.home)
+    await wait_for(lambda: math.dist((sim.state.east_m, sim.state.north_m), (float(te), float(tn))) < 3.0, 60)
+    e, n = horizontal_to_enu(zone.lat_deg, zone.lon_deg, plan.home)
+    circle = Point(float(e), float(n)).buffer(40.0, quad_segs=128)
+    pts = [
+        Point(*map(float, horizontal_to_enu(p.lat_deg, p.lon_deg, plan.home)))
+        for p in sim.flight.track
+        if p.t_s >= t_sim0
+    ]
+    print(
+        f"replan in LOITER: {done.report.log}; closest approach {min(circle.exterior.distance(p) for p in pts):.1f} m"
+    )
+    assert not any(circle.contains(p) for p in pts)
+    assert min(circle.exterior.distance(p) for p in pts) >= 5.0 - 1.0

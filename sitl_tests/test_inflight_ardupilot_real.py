@@ -183,3 +183,31 @@ def test_fence_change_clear_of_the_route_ahead_keeps_the_current_item_on_real_ar
     finally:
         service.stop()
         sitl.stop()
+
+
+def test_zone_round_the_vehicle_gets_no_upload_and_a_critical_statustext_on_real_arducopter(tmp_path):
+    """A 60 m circle appears round the flying copter: nothing is uploaded, the mission index goes on, the
+    ground station gets a CRITICAL STATUSTEXT naming the zone (ArduPilot's own fence action stays in charge)."""
+    sitl, service, plan = fly_planned_survey(tmp_path, "copter", "replan")
+    try:
+        gcs, rec = sitl.gcs, Record()
+        assert pump(gcs, rec, lambda: rec.east_north[1] > 400 and rec.alt_m > 30, 120), rec.east_north
+        set_speedup(gcs, REACTION_SPEEDUP)
+        uploads = service.count("uploaded and verified")
+        here = rec.east_north
+        assert upload_fence(gcs, rec, list(plan.fence) + [exclusion_circle(here[0], here[1], 60.0)])
+        t_fence = time.monotonic()
+        said = pump(gcs, rec, lambda: rec.said("geoplan", t_fence) is not None, 20)
+        pump(gcs, rec, lambda: False, 2.0)
+        texts = [(sev, x) for t, sev, x in rec.texts if "geoplan" in x and t >= t_fence]
+        seqs = [s for _, s in rec.seqs]
+        print(
+            f"real ArduCopter, zone round the vehicle at ({here[0]:.0f} E, {here[1]:.0f} N): {texts}; "
+            f"STATUSTEXT {rec.said('geoplan', t_fence) - t_fence:.1f} s after the fence was stored"
+        )
+        assert said and texts[0][0] == M.MAV_SEVERITY_CRITICAL and "VEHICLE" in texts[0][1], texts
+        assert service.count("uploaded and verified") == uploads, "uploaded with the vehicle inside a zone"
+        assert seqs == sorted(seqs), f"the mission index went back: {seqs}"
+    finally:
+        service.stop()
+        sitl.stop()

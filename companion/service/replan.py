@@ -21,9 +21,13 @@ service's full read of the vehicle, so that the vehicle is held early:
    its held position; the plane: the held position, the centre of its loiter),
    confirmed from MISSION_CURRENT, then AUTO again.
 
+An armed vehicle that is not in AUTO (GUIDED, LOITER, a manual mode) is not
+held and keeps its mode: the mission is replanned from where it is and the
+current item set to the waypoint there, so that AUTO resumes on the new route.
+
 Any failure leaves the vehicle held (BRAKE or LOITER, commanded again) with a
-CRITICAL STATUSTEXT: never a half mission flown. Anything else (PX4, another
-mode, no previous plan, a vehicle inside a zone) goes through the service's
+CRITICAL STATUSTEXT: never a half mission flown. Anything else (PX4, no
+previous plan, a vehicle inside a zone) goes through the service's
 pass, which defers it as "defer" does.
 """
 
@@ -76,10 +80,16 @@ class Hold:
     auto: int
     name: str
     loiter_radius_m: float  # 0: stops where it is (copter)
+    commands: bool = True  # False: armed but not in AUTO; the mode is left as it is
 
     @property
     def stops(self) -> bool:
         return self.loiter_radius_m == 0.0
+
+
+def as_it_is(state: FlightState) -> Hold:
+    """An armed vehicle not flying its mission (GUIDED, LOITER, manual...): nothing to hold, no mode change."""
+    return Hold(-1, -1, state.mode, 0.0, commands=False)
 
 
 def hold_for(autopilot: Autopilot, params: dict[str, float]) -> Hold:
@@ -92,7 +102,6 @@ def hold_for(autopilot: Autopilot, params: dict[str, float]) -> Hold:
 def can_replan(state: FlightState, autopilot: Autopilot, seq_map: dict[int, int] | None) -> bool:
     return (
         autopilot.flavour is Flavour.ARDUPILOT
-        and state.auto
         and state.airborne
         and state.mission is not None
         and state.position is not None
@@ -145,8 +154,9 @@ def _velocity(state: FlightState) -> np.ndarray:
 
 def failed(detail: str, hold: Hold) -> report.Report:
     return report.Report(
-        f"{report.PREFIX}IN-FLIGHT REPLAN FAILED: holding ({hold.name})",
-        f"in-flight replan failed: {detail}; the vehicle is held in {hold.name}: take control, check the mission",
+        f"{report.PREFIX}IN-FLIGHT REPLAN FAILED: {'holding' if hold.commands else 'in'} ({hold.name})",
+        f"in-flight replan failed: {detail}; the vehicle is {'held ' if hold.commands else ''}in {hold.name}: "
+        "take control, check the mission",
         report.CRITICAL,
     )
 
@@ -209,7 +219,8 @@ async def _held(conn: Connection, hold: Hold, timeout_s: float = 15.0) -> Flight
     while True:
         state = await read_flight_state(conn)
         p = state.position
-        if p is not None and (not hold.stops or math.hypot(p.vn_mps, p.ve_mps) < STOPPED_MPS):
+        moving = hold.commands and hold.stops and math.hypot(p.vn_mps, p.ve_mps) >= STOPPED_MPS if p else True
+        if p is not None and not moving:
             return state
         if time.monotonic() > deadline:
             raise LinkError(inflight.Verdict.REFUSE, f"the vehicle did not stop in {hold.name}")
@@ -219,7 +230,8 @@ async def _held(conn: Connection, hold: Hold, timeout_s: float = 15.0) -> Flight
 async def _safe(conn: Connection, hold: Hold, detail: str) -> report.Report:
     """Hold again (best effort) and the CRITICAL report."""
     try:
-        await _mode(conn, hold.mode)
+        if hold.commands:
+            await _mode(conn, hold.mode)
     except LinkError as exc:
         detail += f"; {hold.name} not confirmed: {exc}"
     log.critical("in-flight replan failed: %s", detail)
@@ -268,8 +280,8 @@ async def react(conn: Connection, service: Any, why: str, read_vehicle: Callable
     if clear_of(added, ahead, world.clearance_m + buffer_m):
         log.info("fence changed in flight: the route ahead (%d points) is clear of the new zones", len(ahead))
         return "deferred", route_kept(len(added.zones)), None
-    hold = hold_for(conn.autopilot, mem.params)
-    if not hold.stops:
+    hold = hold_for(conn.autopilot, mem.params) if state.auto else as_it_is(state)
+    if hold.commands and not hold.stops:
         reach = np.vstack([here, here + _velocity(state) * PLANE_LEAD_S])
         if not disk_clear(world, reach, hold.loiter_radius_m + buffer_m):
             return (
@@ -293,7 +305,8 @@ async def _replan(
 ):
     mem, config = service.memory, service.config
     try:
-        await _mode(conn, hold.mode)
+        if hold.commands:
+            await _mode(conn, hold.mode)
         held = await _held(conn, hold)
         snap = await read_vehicle(conn)
     except LinkError as exc:
@@ -305,8 +318,10 @@ async def _replan(
     zone = inflight.inside_zone(held, world, snap.home)
     if zone is not None:
         return "deferred", inflight.in_zone(zone, held), None
-    if not hold.stops and not disk_clear(
-        world, _enu(held, snap.home)[None, :], hold.loiter_radius_m + buffer_m
+    if (
+        hold.commands
+        and not hold.stops
+        and not disk_clear(world, _enu(held, snap.home)[None, :], hold.loiter_radius_m + buffer_m)
     ):
         return (
             "failed",
@@ -328,7 +343,7 @@ async def _replan(
     except Exception as exc:  # PlanRefused or a planner error: nothing sent, the vehicle held
         return "failed", await _safe(conn, hold, f"not planned from the vehicle: {exc}"), None
     at_vehicle = planned.mission.seq_map[c]
-    resume = at_vehicle + 1 if hold.stops else at_vehicle
+    resume = at_vehicle + 1 if hold.commands and hold.stops else at_vehicle  # else it may have moved on
     items = planned.items_for(snap.autopilot)
     try:
         outcome = await upload_verified(
@@ -352,7 +367,8 @@ async def _replan(
     own_uploads.remember(mem, items, source)  # ours, planned from the operator's mission
     try:
         await _set_current(conn, resume)
-        await _mode(conn, hold.auto)
+        if hold.commands:
+            await _mode(conn, hold.auto)
     except LinkError as exc:
         return "failed", await _safe(conn, hold, f"resuming at item {resume}: {exc}"), planned
     return "uploaded", replanned(resume, c, time.monotonic() - t0, planned.summary.inserted), planned
