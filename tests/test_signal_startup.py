@@ -24,6 +24,16 @@ COMMANDS = {
 }
 
 
+def _before_the_launcher(err: str, code: int, prog: str) -> bool:
+    """The signal came before the launcher had installed its handler: in the interpreter's own start, or
+    while the script was still importing `<prog>.launch` (a loaded machine stretches that window)."""
+    if err.startswith(BEFORE_OUR_CODE) or (code == -signal.SIGINT and not err):
+        return True
+    return (
+        err.startswith("Traceback") and f"from {prog}.launch import main" in err and " in main\n" not in err
+    )
+
+
 def _interrupt_after(cmd: list[str], delay_s: float) -> tuple[int, str]:
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     time.sleep(delay_s)
@@ -40,7 +50,7 @@ def test_sigint_while_starting_is_one_line_and_130(name):
     interrupted = 0
     for delay in DELAYS_S:
         code, err = _interrupt_after(COMMANDS[name], delay)
-        if err.startswith(BEFORE_OUR_CODE):
+        if _before_the_launcher(err, code, prog):
             continue
         assert "Traceback" not in err, f"{name}, SIGINT after {delay} s:\n{err}"
         assert code in (0, 130), f"{name}, SIGINT after {delay} s: exit {code}\n{err}"
