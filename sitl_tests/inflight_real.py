@@ -148,10 +148,11 @@ def set_speedup(gcs: GroundStation, factor: float) -> None:
 class ServiceProcess:
     """`companion run --config` in a subprocess; its log lines read by a thread."""
 
-    def __init__(self, tmp_path: Path, url: str, margin_m: float, policy: str) -> None:
+    def __init__(self, tmp_path: Path, url: str, margin_m: float, policy: str, connection: str = "") -> None:
+        """`connection`: more `[connection]` lines (e.g. PX4's transfer_timeout_s)."""
         config = tmp_path / "geoplan.toml"
         config.write_text(
-            f'[connection]\nurl = "{url}"\n\n[planning]\nmargin_m = {margin_m}\n\n'
+            f'[connection]\nurl = "{url}"\n{connection}\n[planning]\nmargin_m = {margin_m}\n\n'
             f'[watch]\npoll_interval_s = 0.5\n\n[inflight]\npolicy = "{policy}"\n\n'
             f'[backup]\ndir = "{tmp_path / "backups"}"\n'
         )

@@ -22,22 +22,28 @@ from pymavlink import mavutil
 
 from companion.files.plans import load_plan
 from companion.sitl.flight import arm
+from companion.sitl.lossy import LossyRelay
 
 pytestmark = pytest.mark.sitl
 M = mavutil.mavlink
 REACTION_SPEEDUP = 2.0
 
 
-def fly_planned_survey(tmp_path, vehicle: str, policy: str):
-    """SITL started, the operator's survey uploaded, the service planned it, the vehicle armed in AUTO."""
+def fly_planned_survey(tmp_path, vehicle: str, policy: str, relay: LossyRelay | None = None):
+    """SITL started, the operator's survey uploaded, the service planned it, the vehicle armed in AUTO.
+    With `relay`, the service's link goes through it (its loss off until the test turns it on)."""
     sitl = start_sitl(vehicle)
     service = None
     try:
+        url = sitl.serial1
+        if relay is not None:
+            relay.upstream = ("127.0.0.1", int(sitl.serial1.rsplit(":", 1)[1]))
+            url = relay.start().url
         source = write_survey(tmp_path, vehicle)
         for kind in ("fence", "mission"):
             up = run_companion(kind, "upload", "--connect", sitl.serial1, str(source), cwd=tmp_path)
             assert up.returncode == 0, up.stdout + up.stderr
-        service = ServiceProcess(tmp_path, sitl.serial1, MARGIN_M[vehicle], policy)
+        service = ServiceProcess(tmp_path, url, MARGIN_M[vehicle], policy)
         assert service.wait_for("uploaded and verified"), "".join(service.lines())
         sitl.request_streams(10.0)
         sitl.gcs.set_mode("AUTO")
@@ -91,13 +97,17 @@ def finished(rec: Record, vehicle: str, last_seq: int) -> bool:
     return bool(rec.seqs) and rec.seqs[-1][1] >= last_seq and math.hypot(*rec.east_north) < 150.0
 
 
+@pytest.mark.parametrize("loss", [0.0, 0.2], ids=["clean", "loss20"])
 @pytest.mark.parametrize("vehicle", ["copter", "plane"])
-def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle):
+def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle, loss):
     """A 40 m circle appears on the lane being flown, 350 m or more ahead: the vehicle is held (copter BRAKE,
     plane LOITER), replanned from there, resumes, keeps the margin from every zone, reaches the lane's end
-    and finishes its mission."""
+    and finishes its mission. With 20 % of the service's frames lost each way from the fence change until
+    the outcome, the replan either lands as without loss, or fails and the vehicle stays held: it flies
+    the old route or the new one, never a mixture."""
     margin = MARGIN_M[vehicle]
-    sitl, service, plan = fly_planned_survey(tmp_path, vehicle, "replan")
+    relay = LossyRelay(("127.0.0.1", 0), seed=11) if loss else None
+    sitl, service, plan = fly_planned_survey(tmp_path, vehicle, "replan", relay)
     try:
         gcs, rec = sitl.gcs, Record()
         on_lane3 = (
@@ -113,6 +123,8 @@ def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle
         fence = list(plan.fence) + [exclusion_circle(*centre, 40.0)]
         assert upload_fence(gcs, rec, fence)
         t_fence = time.monotonic()
+        if relay is not None:
+            relay.drop = loss
         done = pump(
             gcs,
             rec,
@@ -121,9 +133,19 @@ def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle
                 or rec.said("geoplan: IN", t_fence)
                 or rec.said("CANNOT HOLD", t_fence)
             ),
-            60,
+            150 if loss else 60,
         )
+        if relay is not None:
+            relay.drop = 0.0
         texts = [x for _, _, x in rec.texts if "geoplan" in x]
+        if loss and done and rec.said("geoplan: IN", t_fence):  # failed under loss: held, never flying on
+            hold = 17 if vehicle == "copter" else 12
+            pump(gcs, rec, lambda: False, 3.0)
+            print(
+                f"real Ardu{vehicle} replan under {loss:.0%} loss failed, held: {texts}; modes {rec.modes[-3:]}"
+            )
+            assert rec.modes[-1][1] == hold, rec.modes[-4:]
+            return
         assert done and rec.said("replanned in flight", t_fence), texts + service.lines()[-8:]
         modes = [t for t, _ in rec.modes if t > t_fence]  # held, then AUTO again
         t_hold, t_resumed = (modes + [math.nan, math.nan])[:2]
@@ -137,7 +159,8 @@ def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle
         clr = clearance(rec, fence)
         lane_end = min(math.dist(p[:2], (1000.0, 750.0)) for p in rec.track_enu())
         print(
-            f"real Ardu{vehicle.capitalize()} replan: circle at {centre} r 40, the vehicle at ({here[0]:.0f} E, "
+            f"real Ardu{vehicle.capitalize()} replan ({loss:.0%} loss, {relay.dropped if relay else 0} frames "
+            f"dropped): circle at {centre} r 40, the vehicle at ({here[0]:.0f} E, "
             f"{here[1]:.0f} N); fence stored to hold {t_hold - t_fence:.1f} s, to AUTO at the new current item "
             f"{t_resumed - t_fence:.1f} s wall (x{REACTION_SPEEDUP:g}); items {[s for _, s in rec.seqs]}; closest "
             f"approach {clr.least_exclusion_m:.1f} m (margin {margin:g}): {clr.describe()}; lane end passed at "
@@ -151,6 +174,8 @@ def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle
     finally:
         service.stop()
         sitl.stop()
+        if relay is not None:
+            relay.stop()
 
 
 def test_fence_change_clear_of_the_route_ahead_keeps_the_current_item_on_real_arducopter(tmp_path):

@@ -217,3 +217,30 @@ async def test_an_unsupported_px4_item_is_refused_before_anything_is_sent(tmp_pa
     with pytest.raises(InputError, match=r"item 3 \(seq 3\).*DO_SET_SERVO"):
         await upload_verified(vehicle, items, backup_dir=tmp_path, config=FAST)
     assert vehicle.uploads == 0 and not list(tmp_path.iterdir())
+
+
+def test_a_px4_plane_takeoff_at_home_is_warned_about_and_one_with_a_course_is_not():
+    from companion.sitl import px4_survey
+    from companion.transfer.vehicle_form import takeoff_without_course
+
+    plane = Autopilot(1, 1, mavlink.MAV_AUTOPILOT_PX4, mavlink.MAV_TYPE_FIXED_WING)
+    quad = Autopilot(1, 1, mavlink.MAV_AUTOPILOT_PX4, mavlink.MAV_TYPE_QUADROTOR)
+    at_home = survey.mission_items(px4_survey.PX4_PLANE)  # its NAV_TAKEOFF sits at home
+    with_course = px4_survey.plane_mission_items()  # 400 m north
+    why = takeoff_without_course(at_home, plane, survey.HOME)
+    assert why is not None and "item 0 (NAV_TAKEOFF)" in why and "climb" in why
+    assert takeoff_without_course(with_course, plane, survey.HOME) is None
+    assert takeoff_without_course(at_home, quad, survey.HOME) is None
+
+
+def test_px4_hold_is_auto_loiter_and_the_mode_command_carries_main_and_sub_mode():
+    from companion.service.replan import PX4_AUTO_LOITER, PX4_AUTO_MISSION, hold_for
+
+    plane = Autopilot(1, 1, mavlink.MAV_AUTOPILOT_PX4, mavlink.MAV_TYPE_FIXED_WING)
+    quad = Autopilot(1, 1, mavlink.MAV_AUTOPILOT_PX4, mavlink.MAV_TYPE_QUADROTOR)
+    h = hold_for(quad, {})
+    assert (h.mode, h.auto, h.stops) == (PX4_AUTO_LOITER, PX4_AUTO_MISSION, True)
+    assert ((h.mode >> 16) & 0xFF, (h.mode >> 24) & 0xFF) == (4, 3)
+    assert ((h.auto >> 16) & 0xFF, (h.auto >> 24) & 0xFF) == (4, 4)
+    p = hold_for(plane, {"NAV_LOITER_RAD": -65.0})
+    assert p.loiter_radius_m == 65.0 and not p.stops

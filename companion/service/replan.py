@@ -1,4 +1,4 @@
-"""In flight, `[inflight] policy = "replan"`: a fence changed under an ArduPilot vehicle flying the service's plan.
+"""In flight, `[inflight] policy = "replan"`: a fence changed under a vehicle flying the service's plan.
 
 `react` runs as soon as the watch has downloaded the new fence, before the
 service's full read of the vehicle, so that the vehicle is held early:
@@ -8,10 +8,12 @@ service's full read of the vehicle, so that the vehicle is held early:
    touched (the current item stays), a NOTICE says so and the operator's
    mission is replanned once the vehicle has landed;
 2. otherwise hold: an ArduCopter in BRAKE, waiting until it has stopped; an
-   ArduPlane in LOITER round where it is, only when that loiter circle (grown
-   by the plane's corner buffer) keeps the margin from every zone. The
-   vehicle then never flies toward a half-written item (ArduPilot writes an
-   upload in place);
+   ArduPlane in LOITER round where it is; PX4 in AUTO.LOITER (a multicopter
+   brakes to a stop, a fixed wing circles NAV_LOITER_RAD). A plane is held
+   only when its loiter circle (grown by its corner buffer) keeps the margin
+   from every zone. Held, the vehicle never flies toward a half-written item
+   (ArduPilot writes an upload in place; PX4 keeps the item number, not the
+   item, across an upload);
 3. the full read, then the continuation: the current item mapped back to the
    operator's mission through the previous plan's seq_map (the first operator
    item at or after it); the operator's mission gets a waypoint at the held
@@ -26,9 +28,10 @@ held and keeps its mode: the mission is replanned from where it is and the
 current item set to the waypoint there, so that AUTO resumes on the new route.
 
 Any failure leaves the vehicle held (BRAKE or LOITER, commanded again) with a
-CRITICAL STATUSTEXT: never a half mission flown. Anything else (PX4, no
-previous plan, a vehicle inside a zone) goes through the service's
-pass, which defers it as "defer" does.
+CRITICAL STATUSTEXT: never a half mission flown. Anything else (no previous
+plan, a vehicle inside a zone) goes through the service's pass, which defers
+it as "defer" does. Item numbers are the vehicle's on the link (PX4 counts
+from its first item) and home-first in plans and seq_map.
 """
 
 from __future__ import annotations
@@ -47,7 +50,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from companion.geo.fence_world import FenceWorld
 from companion.geo.geodesy import GeoPoint, horizontal_to_enu
 from companion.mavlink.command_ids import CMD_DO_JUMP
-from companion.mavlink.commands import command_long
+from companion.mavlink.commands import CommandError, CommandResult, command_long
 from companion.mavlink.connection import Connection
 from companion.mavlink.errors import LinkError
 from companion.mavlink.heartbeat import Autopilot, Flavour
@@ -60,11 +63,13 @@ from companion.service import inflight, own_uploads, report
 from companion.service.flight_state import COPTER_AUTO, PLANE_AUTO, FlightState, is_plane, read_flight_state
 from companion.service.route_ahead import clear_of, disk_clear, new_zones, route_ahead
 from companion.transfer.compare import plans_equal
+from companion.transfer.vehicle_form import from_vehicle, has_home_item
 from companion.transfer.verified import UploadStatus, upload_verified
 
 log = logging.getLogger("geoplan.service")
 
 COPTER_BRAKE, PLANE_LOITER = 17, 12
+PX4_AUTO_LOITER, PX4_AUTO_MISSION = (4 << 16) | (3 << 24), (4 << 16) | (4 << 24)  # custom_mode: main, sub
 STOPPED_MPS = 0.5
 PLANE_LEAD_S = (
     4.0  # flight (simulated or real seconds) between the hold's decision and the LOITER taking hold
@@ -93,6 +98,11 @@ def as_it_is(state: FlightState) -> Hold:
 
 
 def hold_for(autopilot: Autopilot, params: dict[str, float]) -> Hold:
+    """ArduCopter BRAKE, ArduPlane LOITER, PX4 AUTO.LOITER (a multicopter brakes to a stop there, a fixed
+    wing circles NAV_LOITER_RAD round where it is)."""
+    if autopilot.flavour is Flavour.PX4:
+        radius = abs(params.get("NAV_LOITER_RAD", 80.0)) if is_plane(autopilot) else 0.0
+        return Hold(PX4_AUTO_LOITER, PX4_AUTO_MISSION, "AUTO.LOITER", radius)
     if is_plane(autopilot):
         radius = abs(params.get("WP_LOITER_RAD", DEFAULT_LOITER_RAD_M)) or DEFAULT_LOITER_RAD_M
         return Hold(PLANE_LOITER, PLANE_AUTO, "LOITER", radius)
@@ -101,7 +111,7 @@ def hold_for(autopilot: Autopilot, params: dict[str, float]) -> Hold:
 
 def can_replan(state: FlightState, autopilot: Autopilot, seq_map: dict[int, int] | None) -> bool:
     return (
-        autopilot.flavour is Flavour.ARDUPILOT
+        autopilot.flavour in (Flavour.ARDUPILOT, Flavour.PX4)
         and state.airborne
         and state.mission is not None
         and state.position is not None
@@ -136,6 +146,11 @@ def with_vehicle_waypoint(source: list[MissionItem], c: int, lat: float, lon: fl
         if it.command == CMD_DO_JUMP and it.params[0] >= c:
             out[k] = replace(it, params=(it.params[0] + 1, *it.params[1:]))
     return out
+
+
+def _home_offset(autopilot: Autopilot) -> int:
+    """What to add to the vehicle's item numbers for the home-first numbering plans and seq_map use."""
+    return 0 if has_home_item(autopilot) else 1
 
 
 def _enu(state: FlightState, home: GeoPoint) -> np.ndarray:
@@ -192,20 +207,31 @@ def no_hold(detail: str) -> report.Report:
 
 
 async def _mode(conn: Connection, custom_mode: int) -> None:
+    """MAV_CMD_DO_SET_MODE: ArduPilot's mode number, or PX4's main and sub mode (custom_mode's bytes 2, 3)."""
     ap = conn.autopilot
-    await command_long(
-        conn.link,
-        (ap.system_id, ap.component_id),
-        mavlink.MAV_CMD_DO_SET_MODE,
-        (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode),
-    )
+    if ap.flavour is Flavour.PX4:
+        params: tuple[float, ...] = (
+            mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+            (custom_mode >> 16) & 0xFF,
+            (custom_mode >> 24) & 0xFF,
+        )
+    else:
+        params = (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode)
+    await command_long(conn.link, (ap.system_id, ap.component_id), mavlink.MAV_CMD_DO_SET_MODE, params)
 
 
 async def _set_current(conn: Connection, seq: int, timeout_s: float = 5.0) -> None:
+    """MAV_CMD_DO_SET_MISSION_CURRENT (MISSION_SET_CURRENT where the command is not supported), confirmed
+    from MISSION_CURRENT."""
     ap = conn.autopilot
-    await command_long(
-        conn.link, (ap.system_id, ap.component_id), mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, (seq,)
-    )
+    try:
+        await command_long(
+            conn.link, (ap.system_id, ap.component_id), mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, (seq,)
+        )
+    except CommandError as exc:
+        if exc.result is not CommandResult.UNSUPPORTED:
+            raise
+        conn.link.send(conn.link.mav.mission_set_current_encode(ap.system_id, ap.component_id, seq))
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if (await conn.telemetry.mission_current(timeout_s=2.0, fresh=True)).seq == seq:
@@ -263,8 +289,12 @@ async def react(conn: Connection, service: Any, why: str, read_vehicle: Callable
     if not plans_equal(mem.ours, mem.seen_mission, MissionType.MISSION, conn.autopilot):
         return None  # the vehicle flies a mission that is not our plan: its items mean nothing to seq_map
     world = inflight.world_of(mem.new_fence, mem.home, mem.params, config)
-    if world is None or inflight.inside_zone(state, world, mem.home) is not None:
-        return None  # the pass refuses the fence, or tells of the vehicle inside a zone (CRITICAL)
+    if world is None:
+        return None  # the pass refuses the fence and says why
+    zone = inflight.inside_zone(state, world, mem.home)
+    if zone is not None:  # told at once; nothing uploaded; replanned once landed
+        mem.seen_fence, mem.fence_id, mem.deferred = list(mem.new_fence), mem.new_fence_id, why
+        return "deferred", inflight.in_zone(zone, state), None
     try:
         limits = vehicle_limits(conn.autopilot, mem.params, config.limits)
     except LimitsError:
@@ -273,7 +303,8 @@ async def react(conn: Connection, service: Any, why: str, read_vehicle: Callable
     added = new_zones(world, inflight.world_of(mem.seen_fence or [], mem.home, mem.params, config))
     here = _enu(state, mem.home)
     assert state.mission is not None
-    ahead = route_ahead(mem.seen_mission, state.mission.seq, here, mem.home)
+    home_first = from_vehicle(mem.seen_mission, conn.autopilot, mem.home)
+    ahead = route_ahead(home_first, state.mission.seq + _home_offset(conn.autopilot), here, mem.home)
     # From here on the new fence is known: the watch does not react to it again; the operator's
     # mission is replanned round it once the vehicle has landed, unless the replan below does it now.
     mem.seen_fence, mem.fence_id, mem.deferred = list(mem.new_fence), mem.new_fence_id, why
@@ -329,7 +360,10 @@ async def _replan(
             None,
         )
     source, seq_map = mem.source, mem.seq_map
-    c = continuation(source, seq_map, held.mission.seq)
+    off = _home_offset(
+        conn.autopilot
+    )  # MISSION_CURRENT counts from the first item on PX4, from home on ArduPilot
+    c = continuation(source, seq_map, held.mission.seq + off)
     if c is None:
         return (
             "failed",
@@ -343,7 +377,9 @@ async def _replan(
     except Exception as exc:  # PlanRefused or a planner error: nothing sent, the vehicle held
         return "failed", await _safe(conn, hold, f"not planned from the vehicle: {exc}"), None
     at_vehicle = planned.mission.seq_map[c]
-    resume = at_vehicle + 1 if hold.commands and hold.stops else at_vehicle  # else it may have moved on
+    resume = (
+        at_vehicle + 1 if hold.commands and hold.stops else at_vehicle
+    ) - off  # else it may have moved on
     items = planned.items_for(snap.autopilot)
     try:
         outcome = await upload_verified(

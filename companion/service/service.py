@@ -56,7 +56,7 @@ from companion.service.config import ServiceConfig
 from companion.service.flight_state import read_flight_state
 from companion.service.inflight import Verdict
 from companion.transfer.compare import plans_equal
-from companion.transfer.vehicle_form import for_vehicle, from_vehicle
+from companion.transfer.vehicle_form import for_vehicle, from_vehicle, takeoff_without_course
 from companion.transfer.verified import UploadOutcome, UploadStatus, upload_verified
 
 log = logging.getLogger("geoplan.service")
@@ -320,6 +320,11 @@ class Service:
                 ),
             )
         timings["plan"] = planned.plan_s
+        if hint := takeoff_without_course(source, snap.autopilot, snap.home):
+            log.warning("%s", hint)  # planned and uploaded all the same: the operator decides
+            conn.telemetry.send_statustext(
+                f"{report.PREFIX}plane takeoff at home: no climb course", report.WARNING
+            )
         log.info(
             "limits: %s; clearance %.1f m; %d fence zones",
             planned.limits.describe(),

@@ -70,3 +70,20 @@ def mission_items(vehicle: str, home: GeoPoint = HOME) -> list[MissionItem]:
 
 def survey_plan(vehicle: str, home: GeoPoint = HOME) -> Plan:
     return Plan(home=home, mission=mission_items(vehicle, home), fence=survey.fence_items(home))
+
+
+def lane_mission(vehicle: str, home: GeoPoint = HOME) -> list[MissionItem]:
+    """One lane of the survey (the third, north 750 m, flown eastward across the quadrilateral), the short
+    mission the in-flight tests fly: takeoff, speed, the lane's two ends, RTL (quad) or the landing (plane)."""
+    full = mission_items(vehicle, home)
+    lane = [survey.LANE_X[0], survey.LANE_X[1]]
+    ends = []
+    for east in lane:
+        lat, lon = enu_to_horizontal(east, survey.LANES_Y[2], home)
+        ends.append((float(lat), float(lon)))
+    head = [it for it in full if it.command in (M.MAV_CMD_NAV_TAKEOFF, M.MAV_CMD_DO_CHANGE_SPEED)]
+    wp = next(it for it in full[1:] if it.command == M.MAV_CMD_NAV_WAYPOINT)  # [0] is home
+    lanes = [replace(wp, lat_deg=lat, lon_deg=lon) for lat, lon in ends]
+    tail = landing_items(home) if vehicle == "plane" else [full[-1]]
+    items = [full[0], *head, *lanes, *tail]
+    return [replace(it, seq=i) for i, it in enumerate(items)]

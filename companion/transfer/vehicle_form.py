@@ -29,11 +29,14 @@ True
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.errors import InputError
 from companion.files.plans import with_home
-from companion.geo.geodesy import GeoPoint
+from companion.geo.geodesy import GeoPoint, horizontal_to_enu
 from companion.mavlink.command_ids import CMD_DO_JUMP
 from companion.mavlink.heartbeat import Autopilot, Flavour
 from companion.mavlink.items import MISSION, MissionItem
@@ -114,4 +117,29 @@ def unsupported_reason(
         why = supported(it, rules, len(items))
         if why is not None:
             return f"item {index} (seq {it.seq}): {why}"
+    return None
+
+
+TAKEOFF_AT_HOME_M = 20.0
+_FIXED_WING = frozenset({mavlink.MAV_TYPE_FIXED_WING})
+
+
+def takeoff_without_course(
+    items: list[MissionItem], autopilot: Autopilot | None, home: GeoPoint
+) -> str | None:
+    """A PX4 fixed wing's NAV_TAKEOFF at home (or with no position): PX4 climbs out along whatever heading
+    the plane launched on, not toward the mission; a takeoff position along the climb-out gives it a course.
+    `items` home-first; the warning names the item, or None."""
+    if autopilot is None or autopilot.flavour is not Flavour.PX4 or autopilot.vehicle_type not in _FIXED_WING:
+        return None
+    for index, it in enumerate(items):
+        if it.command != mavlink.MAV_CMD_NAV_TAKEOFF:
+            continue
+        no_position = it.lat_deg == 0.0 and it.lon_deg == 0.0
+        e, n = horizontal_to_enu(it.lat_deg, it.lon_deg, home)
+        if no_position or math.hypot(float(e), float(n)) < TAKEOFF_AT_HOME_M:
+            return (
+                f"item {index - 1} (NAV_TAKEOFF) sits at home: PX4's fixed wing climbs out along its launch "
+                "heading, whatever that is; give the takeoff a position along a clear climb-out course"
+            )
     return None

@@ -1,0 +1,108 @@
+"""A TCP relay that loses whole MAVLink frames: a lossy radio between the companion and SITL's serial port.
+
+SITL's serial ports are TCP streams; dropping bytes would only corrupt
+frames, which the parser throws away anyway. The relay cuts each direction
+into MAVLink 1 and 2 frames (signed frames too) and forwards each with
+probability 1 - `drop`, from a seeded generator. `drop` can change while it
+runs, so a test can turn the loss on just for the moment it studies.
+"""
+
+from __future__ import annotations
+
+import random
+import socket
+import threading
+from dataclasses import dataclass, field
+
+V1, V2 = 0xFE, 0xFD
+SIGNED = 0x01
+
+
+def frame_length(buf: bytes | bytearray, at: int) -> int | None:
+    """Length of the frame starting at `at` (its magic byte), or None while its header is incomplete."""
+    if len(buf) - at < 3:
+        return None
+    if buf[at] == V1:
+        return 8 + buf[at + 1]
+    signature = 13 if buf[at + 2] & SIGNED else 0
+    return 12 + buf[at + 1] + signature
+
+
+def split_frames(buf: bytearray) -> tuple[list[bytes], bytearray]:
+    """The whole frames at the front of `buf` (bytes before a magic byte are dropped), and the rest."""
+    frames: list[bytes] = []
+    i = 0
+    while i < len(buf):
+        if buf[i] not in (V1, V2):
+            i += 1
+            continue
+        n = frame_length(buf, i)
+        if n is None or i + n > len(buf):
+            break
+        frames.append(bytes(buf[i : i + n]))
+        i += n
+    return frames, buf[i:]
+
+
+@dataclass
+class LossyRelay:
+    """Listens on 127.0.0.1:`port` (0: any free one) for one client and relays it to `upstream` (host, port)."""
+
+    upstream: tuple[str, int]
+    drop: float = 0.0
+    seed: int = 1
+    port: int = 0
+    dropped: int = 0
+    passed: int = 0
+    _stop: threading.Event = field(default_factory=threading.Event)
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def start(self) -> LossyRelay:
+        self._rng = random.Random(self.seed)
+        self._server = socket.create_server(("127.0.0.1", self.port))
+        self.port = self._server.getsockname()[1]
+        threading.Thread(target=self._accept, name="lossy relay", daemon=True).start()
+        return self
+
+    @property
+    def url(self) -> str:
+        return f"tcp:127.0.0.1:{self.port}"
+
+    def _accept(self) -> None:
+        while not self._stop.is_set():
+            try:
+                client, _ = self._server.accept()
+            except OSError:
+                return
+            upstream = socket.create_connection(self.upstream)
+            for a, b in ((client, upstream), (upstream, client)):
+                threading.Thread(target=self._pump, args=(a, b), daemon=True).start()
+
+    def _pump(self, src: socket.socket, dst: socket.socket) -> None:
+        pending = bytearray()
+        try:
+            while not self._stop.is_set():
+                data = src.recv(65536)
+                if not data:
+                    break
+                frames, pending = split_frames(pending + data)
+                for frame in frames:
+                    with self._lock:
+                        lose = self._rng.random() < self.drop
+                        self.dropped += lose
+                        self.passed += not lose
+                    if not lose:
+                        dst.sendall(frame)
+        except OSError:
+            pass
+        finally:
+            for s in (src, dst):
+                try:
+                    s.shutdown(socket.SHUT_RDWR)
+                except OSError:
+                    pass
+                s.close()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._server.close()

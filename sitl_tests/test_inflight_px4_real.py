@@ -1,0 +1,120 @@
+"""In flight on real PX4 SITL (SIH quad and airplane): a fence changed while the vehicle flies its mission.
+
+The vehicle flies the service's plan of one survey lane (`px4_survey.lane_mission`: takeoff, the lane
+north 750 m flown eastward across the quadrilateral, RTL or the landing); the ground station (pymavlink
+on PX4's GCS link) uploads a new fence with a circle across the lane ahead; the service (`companion
+run`, `[inflight] policy = "replan"`) is on the onboard link. PX4 runs at speed factor 5 here (its
+speed cannot change at run time), so that the service's reaction in wall seconds is a realistic
+distance of flight. Skipped without the build (`GEOPLAN_PX4_SITL`, default ../shared/px4-sitl).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+from inflight_real import Record, ServiceProcess, clearance, exclusion_circle, pump, upload_fence
+from px4_fixtures import MARGIN_M, PARAMS, TRANSFER_TIMEOUT_S
+from px4_fixtures import companion as run_companion
+from pymavlink import mavutil
+
+from companion.files.plans import Plan, save_plan
+from companion.service.replan import PX4_AUTO_LOITER
+from companion.sitl import px4_survey, survey
+from companion.sitl.flight import arm
+from companion.sitl.px4 import Px4Sitl, missing_reason
+from companion.sitl.px4_flight import mode_name
+
+pytestmark = pytest.mark.sitl
+M = mavutil.mavlink
+SPEED_FACTOR = 5.0
+
+
+def fly_planned_lane(tmp_path, vehicle: str, policy: str):
+    """PX4 started, the lane mission and the survey fence uploaded, planned by the service, armed, started."""
+    reason = missing_reason()
+    if reason:
+        pytest.skip(reason)
+    home = survey.HOME
+    sitl = Px4Sitl(
+        vehicle, speed_factor=SPEED_FACTOR, home=(home.lat_deg, home.lon_deg, home.alt_m), params=PARAMS
+    )
+    sitl.start()
+    service = None
+    try:
+        plan = Plan(home=home, mission=px4_survey.lane_mission(vehicle), fence=survey.fence_items())
+        source = tmp_path / f"lane-{vehicle}.plan"
+        save_plan(plan, source)
+        for kind in ("fence", "mission"):
+            up = run_companion(kind, "upload", "--connect", sitl.onboard_url, str(source), cwd=tmp_path)
+            assert up.returncode == 0, up.stdout + up.stderr
+        service = ServiceProcess(
+            tmp_path,
+            sitl.onboard_url,
+            MARGIN_M[vehicle],
+            policy,
+            f"transfer_timeout_s = {TRANSFER_TIMEOUT_S}\n",
+        )
+        assert service.wait_for("uploaded and verified"), "".join(service.lines())
+        sitl.request_streams(10.0)
+        assert arm(sitl, wall_timeout_s=30.0, pause_s=0.3)
+        assert sitl.command(M.MAV_CMD_MISSION_START, 0, 0) == M.MAV_RESULT_ACCEPTED
+    except BaseException:
+        if service is not None:
+            service.stop()
+        sitl.stop()
+        raise
+    return sitl, service, plan
+
+
+@pytest.mark.parametrize("vehicle", ["quad", "plane"])
+def test_replan_goes_round_a_new_circle_across_the_current_leg_on_real_px4(tmp_path, vehicle):
+    """A 40 m circle appears on the lane being flown, 380 m or more ahead: PX4 is held (AUTO.LOITER),
+    replanned from there, resumes in AUTO.MISSION, keeps the margin from every zone, reaches the lane's
+    end and finishes (landed, disarmed)."""
+    margin = MARGIN_M[vehicle]
+    sitl, service, plan = fly_planned_lane(tmp_path, vehicle, "replan")
+    try:
+        gcs, rec = sitl.gcs, Record()
+        assert gcs is not None
+        on_lane = lambda: rec.east_north[1] > 700 and rec.east_north[0] > (20 if vehicle == "quad" else 0)  # noqa: E731
+        assert pump(gcs, rec, lambda: on_lane() and rec.alt_m > 20, 180), (rec.east_north, rec.texts[-5:])
+        here = rec.east_north
+        centre = (450.0, 750.0)
+        fence = list(plan.fence) + [exclusion_circle(*centre, 40.0)]
+        assert upload_fence(gcs, rec, fence)
+        t_fence = time.monotonic()
+        done = pump(
+            gcs,
+            rec,
+            lambda: (
+                rec.said("replanned in flight", t_fence)
+                or rec.said("geoplan: IN", t_fence)
+                or rec.said("CANNOT HOLD", t_fence)
+            ),
+            60,
+        )
+        texts = [x for _, _, x in rec.texts if "geoplan" in x]
+        assert done and rec.said("replanned in flight", t_fence), texts
+        said = next(x for x in texts if "resuming at item" in x)
+        resume = int(said.rsplit(" ", 1)[1])
+        t_hold = next((t for t, m in rec.modes if t > t_fence and m == PX4_AUTO_LOITER), math.nan)
+        t_resumed = next((t for t, s in rec.seqs if t > t_fence and s == resume), math.nan)
+        flown = pump(gcs, rec, lambda: rec.disarmed_after_flight, 300)
+        clr = clearance(rec, fence)
+        lane_end = min(math.dist(p[:2], (1000.0, 750.0)) for p in rec.track_enu())
+        print(
+            f"real PX4 {vehicle} replan: circle at {centre} r 40, the vehicle at ({here[0]:.0f} E, {here[1]:.0f} N); "
+            f"fence stored to AUTO.LOITER {t_hold - t_fence:.1f} s, to MISSION_CURRENT on the new item "
+            f"{t_resumed - t_fence:.1f} s wall (x{SPEED_FACTOR:g}); items {[s for _, s in rec.seqs]}; closest "
+            f"approach {clr.least_exclusion_m:.1f} m (margin {margin:g}): {clr.describe()}; lane end passed at "
+            f"{lane_end:.1f} m; finished {flown}; {texts}; modes {[(round(t - t_fence, 1), mode_name(m)) for t, m in rec.modes]}"
+        )
+        assert clr.least_exclusion_m >= margin - 1.0, clr.describe()
+        assert clr.outside_inclusion == 0
+        assert lane_end < 30.0, "the vehicle never reached the lane's end"
+        assert flown, "the mission did not finish (landed and disarmed)"
+    finally:
+        service.stop()
+        sitl.stop()
