@@ -2,9 +2,11 @@
 
     python bench/pockets.py [--scenes 500] [--seed 0]
 
-Prints the counts (false unreachable, missed enclosures, other statuses) for the default search and
-for the complete fallback alone (the search starved of expansions), and the distribution of the
-path length over the oracle's shortest length. The CI run is tests/test_pockets.py (60 scenes).
+Prints the counts (false unreachable, missed enclosures, other statuses) for the plain search (no
+competitor), the default (the search, and the visibility graph as a competitor when its path is not
+proved within 1 %), and the complete fallback alone (the search starved of expansions); the
+distribution of the path length over the oracle's shortest length; the plan times, and the default's
+time over the plain search's on the same scenes in the same run. The CI run is tests/test_pockets.py.
 """
 
 from __future__ import annotations
@@ -20,10 +22,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from planner import plan  # noqa: E402
+from planner.pipeline import COMPETE_DETOUR  # noqa: E402
 from planner.scene import Scene  # noqa: E402
 from tests.pocket_oracle import connected, pocket_scene, shortest_length  # noqa: E402
 
-RUNS = {"search": {}, "fallback": {"max_expansions": 2}}
+RUNS = {"search": {"compete": False}, "default": {}, "fallback": {"max_expansions": 2}}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -58,6 +61,11 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"{status} ({name}): {data['name']} after {times[name][-1]:.2f} s: {result.reason}")
             if reachable and result.ok:
                 ratio = result.length / optimum
+                if name == "search" and ratio > 1.01:
+                    detour = result.length / float(np.linalg.norm(scene.goal_point - scene.start_point))
+                    counts[name][f"> 1.01 with a detour <= {COMPETE_DETOUR} (no competitor)"] += (
+                        detour <= COMPETE_DETOUR
+                    )
                 ratios[name].append(ratio)
                 worst[name] = max(worst[name], (ratio, data["name"]))
     print(f"{args.scenes} pocket scenes (seeds {args.seed}..{args.seed + args.scenes - 1}): {dict(shapes)}")
@@ -71,6 +79,12 @@ def main(argv: list[str] | None = None) -> int:
         )
         t = np.array(times[name]) * 1e3
         print(f"  plan time ms: median {np.median(t):.1f}, p90 {np.percentile(t, 90):.1f}, max {t.max():.1f}")
+    plain, default = np.array(times["search"]), np.array(times["default"])
+    each = default / plain
+    print(
+        f"\ndefault / plain search time: total {default.sum() / plain.sum():.3f}, per scene median "
+        f"{np.median(each):.3f}, p90 {np.percentile(each, 90):.3f}, max {each.max():.3f}"
+    )
     return 0
 
 

@@ -15,7 +15,7 @@ import numpy as np
 import numpy.ma  # noqa: F401  np.median (the collision world's cell size) imports it on first use: not in time_ms
 
 from planner.collision import CollisionWorld
-from planner.complete.fallback import complete_fallback
+from planner.complete.fallback import competitor, complete_fallback
 from planner.corners.flyable import clean_path
 from planner.refine.smooth import dedupe, shortcut, shortcut_indices
 from planner.refine.taut import pull_taut
@@ -164,9 +164,18 @@ def _lower_bound(scene: Scene, clearance: float):
 
 
 def plan_subgoal(
-    scene: Scene, max_expansions: int = 20000, time_limit_s: float = 5.0, smooth: bool = True
+    scene: Scene,
+    max_expansions: int = 20000,
+    time_limit_s: float = 5.0,
+    smooth: bool = True,
+    compete: bool = True,
 ) -> PlanResult:
-    """Best-first search over sub-goal alternatives, then shortcutting."""
+    """Best-first search over sub-goal alternatives, then shortcutting.
+
+    In 2D, a path more than `COMPETE_DETOUR` times the straight line meets
+    the visibility graph's path as a competitor (`_compete`; `compete=False`
+    leaves it out).
+    """
     t0 = time.perf_counter()
     world = CollisionWorld.from_scene(scene)
     failed = _start_goal_failure(scene, world, "subgoal", t0) or _same_point(scene, world, "subgoal", t0)
@@ -187,7 +196,47 @@ def plan_subgoal(
         return _not_found(scene, world, found, t0, time_limit_s)
     raw = found.path
     path = _shorten(world, raw, list(found.keys), margin_for(scene)) if smooth else raw
-    return _finish(scene, world, path, "subgoal", t0, found.expansions, subgoals=raw[1:-1])
+    won = False
+    if compete and scene.dim == 2:
+        path, won = _compete(scene, world, path, t0 + time_limit_s)
+    done = _finish(scene, world, path, "subgoal", t0, found.expansions, subgoals=raw[1:-1])
+    return replace(done, extra={**done.extra, "complete_competitor": True}) if won else done
+
+
+COMPETE_DETOUR = 1.1  # the competitor runs for paths longer than this times the straight line
+COMPETE_GAIN = 1.005  # and its path must be shorter than the search's by this factor
+
+
+def _length(path: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+
+
+def _compete(
+    scene: Scene, world: CollisionWorld, path: np.ndarray, deadline: float
+) -> tuple[np.ndarray, bool]:
+    """The shorter of the search's path and the visibility graph's (`planner.complete.fallback.competitor`).
+
+    The straight line is the cheap lower bound. The search comes within
+    0.1 % of the optimum where its path is a small detour from it (open
+    scenes; docs/results.md) and misses it by up to 2.7 times where it
+    wraps round a pocket, so a path at most `COMPETE_DETOUR` times the
+    straight line is kept as it is. Otherwise the competitor looks for a
+    path shorter than the search's by `COMPETE_GAIN` (ranks above that are
+    pruned, and only the obstacles of the ellipse such paths lie in are
+    polygonised); its path is shortcut and kept only when it is shorter and
+    the collision world finds it free. (True when it was kept.)
+    """
+    length = _length(path)
+    if length <= COMPETE_DETOUR * math.dist(tuple(scene.start_point), tuple(scene.goal_point)):
+        return path, False
+    margin = margin_for(scene)
+    alt = competitor(scene, world.grown_boxes(margin), margin, length / COMPETE_GAIN, deadline)
+    if alt is None:
+        return path, False
+    alt = shortcut(world, alt)
+    if _length(alt) < length and world.path_free(alt):
+        return alt, True
+    return path, False
 
 
 def _shorten(world: CollisionWorld, raw: np.ndarray, keys: list, margin: float) -> np.ndarray:

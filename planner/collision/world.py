@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import fcl
 import numpy as np
@@ -25,7 +26,7 @@ import numpy as np
 from planner.collision.fcl_shapes import fcl_geometry
 from planner.geometry.clip import slab_span
 from planner.geometry.entry import entry_parameter
-from planner.shapes import Obstacle
+from planner.shapes import Circle, Ellipse, Obstacle, Polygon, Rectangle
 
 Array = np.ndarray
 
@@ -56,6 +57,45 @@ def _quaternion_z_to(ux: float, uy: float, uz: float) -> Array:
         return np.array([0.0, 1.0, 0.0, 0.0])
     n = math.sqrt(w * w + uy * uy + ux * ux)
     return np.array([w / n, -uy / n, ux / n, 0.0])
+
+
+def obstacle_boxes(obstacles: Sequence[Obstacle], dim: int) -> tuple[Array, Array]:
+    """Every obstacle's axis-aligned box as (n, dim) lo and hi arrays, the 2D shapes vectorised by kind.
+
+    The same boxes as each shape's ``aabb()``; the per-shape calls cost most of a
+    10,000-obstacle plan's set-up.
+    """
+    n = len(obstacles)
+    lo, hi = np.empty((n, dim)), np.empty((n, dim))
+    groups: dict[type, list[int]] = {}
+    for i, o in enumerate(obstacles):
+        groups.setdefault(type(o), []).append(i)
+    for kind, idx in groups.items():
+        items: list[Any] = [obstacles[i] for i in idx]  # one class per group
+        if kind is Circle:
+            c = np.array([o.center for o in items], float)
+            r = np.array([o.radius for o in items], float)[:, None]
+            lo[idx], hi[idx] = c - r, c + r
+        elif kind in (Ellipse, Rectangle):
+            c = np.array([o.center for o in items], float)
+            t = np.radians([o.yaw for o in items])
+            ct, st = np.abs(np.cos(t)), np.abs(np.sin(t))
+            if kind is Ellipse:
+                a, b = np.array([o.axes for o in items], float).T
+                ext = np.column_stack([np.hypot(a * ct, b * st), np.hypot(a * st, b * ct)])
+            else:
+                w, h = 0.5 * np.array([o.size for o in items], float).T
+                ext = np.column_stack([w * ct + h * st, w * st + h * ct])
+            lo[idx], hi[idx] = c - ext, c + ext
+        elif kind is Polygon:
+            for i, o in zip(idx, items):
+                xs, ys = zip(*o.points)
+                lo[i], hi[i] = (min(xs), min(ys)), (max(xs), max(ys))
+        else:
+            for i, o in zip(idx, items):
+                a, b = o.aabb()
+                lo[i], hi[i] = a[:dim], b[:dim]
+    return lo, hi
 
 
 class CollisionWorld:
@@ -198,6 +238,11 @@ class CollisionWorld:
                 best = Hit(index, t, a + t * (b - a))
         return best
 
+    def grown_boxes(self, clearance: float | None = None) -> tuple[Array, Array]:
+        """Every obstacle's bounding box grown by `clearance` (the world's by default): (n, d) lo and hi."""
+        lo, hi = self._grown_boxes(self.clearance if clearance is None else float(clearance))
+        return lo.T, hi.T
+
     def _grown_boxes(self, c: float) -> tuple[Array, Array]:
         """Every obstacle's bounding box grown by c (plus rounding slack) as two (d, n) arrays.
 
@@ -205,9 +250,7 @@ class CollisionWorld:
         what the search asks for every time.
         """
         if self._boxes is None:
-            boxes = [o.aabb() for o in self.obstacles]
-            lo = np.array([bx[0][: self.dim] for bx in boxes], float).reshape(len(boxes), -1)
-            hi = np.array([bx[1][: self.dim] for bx in boxes], float).reshape(len(boxes), -1)
+            lo, hi = obstacle_boxes(self.obstacles, self.dim)
             self._boxes = (lo, hi)
             self._slack = 1e-9 * (1.0 + max(float(np.abs(lo).max()), float(np.abs(hi).max())))
             self._grown = {}

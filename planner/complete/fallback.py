@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from planner.complete.free2d import Fallback, available, plan_free2d
+from planner.complete.free2d import Fallback, available, plan_free2d, shortest_free2d
 from planner.shapes import Box, Circle, Cylinder, Polygon, Prism
 
 
@@ -61,3 +61,52 @@ def complete_fallback(scene, margin: float, deadline: float = math.inf) -> Fallb
         return found
     path = _lift(found.path, float(scene.start[2]), float(scene.goal[2]))
     return Fallback(path, found.reason, found.proved, found.timeout, found.sides)
+
+
+COMPETE_SIDES = 16  # sides a turn of the competitor's circumscribed polygons (at most tan(pi/16)/(pi/16) = 1.3 % on a wrapped arc)
+COMPETE_MAX_OBSTACLES = 400  # beyond this many obstacles in the ellipse the competitor is not run
+
+
+def near_ellipse(boxes_lo: np.ndarray, boxes_hi: np.ndarray, a, b, length: float) -> np.ndarray:
+    """Indices of the boxes (n, 2) that may meet the ellipse {p : |p a| + |p b| <= length}.
+
+    A box is left out when dist(a, box) + dist(b, box) > length: every point
+    p of it has |p a| + |p b| at least that. Every path from a to b no
+    longer than `length` lies in the ellipse, so it meets only the
+    obstacles of the boxes kept.
+    """
+    a2, b2 = np.asarray(a, float)[:2], np.asarray(b, float)[:2]
+    da = np.hypot(*np.maximum(0.0, np.maximum(boxes_lo - a2, a2 - boxes_hi)).T)
+    db = np.hypot(*np.maximum(0.0, np.maximum(boxes_lo - b2, b2 - boxes_hi)).T)
+    return np.flatnonzero(da + db <= length)
+
+
+def competitor(scene, boxes, margin: float, bound: float, deadline: float = math.inf) -> np.ndarray | None:
+    """A path of a 2D scene shorter than `bound`, from the visibility graph of the free space, or None.
+
+    `boxes` are the obstacles' axis-aligned boxes grown by the margin, (lo,
+    hi) as (n, 2) arrays. Only the obstacles whose box meets the ellipse of
+    every path no longer than `bound` are polygonised (see `near_ellipse`):
+    the shortest path avoiding them is the shortest path of the scene when
+    it is shorter than `bound`. None when shapely is missing, more than
+    `COMPETE_MAX_OBSTACLES` obstacles lie in the ellipse, no shorter path
+    exists in the polygonised free space, or the deadline comes first.
+    """
+    if not available() or scene.dim != 2:
+        return None
+    near = near_ellipse(boxes[0], boxes[1], scene.start, scene.goal, bound)
+    if len(near) > COMPETE_MAX_OBSTACLES:
+        return None
+    c = scene.vehicle.clearance
+    return shortest_free2d(
+        [scene.obstacles[i] for i in near.tolist()],
+        c,
+        margin - c,
+        scene.bounds.lo,
+        scene.bounds.hi,
+        scene.start,
+        scene.goal,
+        bound,
+        deadline,
+        COMPETE_SIDES,
+    )

@@ -65,13 +65,32 @@ def available() -> bool:
     return True
 
 
-def _tangent_polygon(center, a: float, b: float, yaw_deg: float, sides: int, outside: bool) -> Array:
-    """An ellipse's polygon: `sides` tangent lines (outside) or `sides` points on it (inside), CCW."""
-    theta = (np.arange(sides) + (0.5 if outside else 0.0)) * 2 * np.pi / sides
-    scale = 1.0 / math.cos(math.pi / sides) if outside else 1.0
-    local = np.column_stack([a * np.cos(theta), b * np.sin(theta)]) * scale
-    c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
-    return local @ np.array([[c, s], [-s, c]]) + np.asarray(center, float)
+def _tangent_polygon(
+    center, a: float, b: float, yaw_deg: float, sides: int, outside: bool, grow: float = 0.0
+) -> Array:
+    """The polygon of an ellipse grown by `grow`, CCW, from `sides` normal directions.
+
+    Outside: the intersections of consecutive supporting lines (normals
+    2 pi k / sides + pi / sides, each line at the support distance plus
+    `grow`), a polygon containing the grown ellipse. Inside: its boundary
+    points with normals 2 pi k / sides, a polygon inside it. A grown
+    ellipse is not an ellipse; its supporting lines and boundary points are
+    still those of the ellipse moved by `grow` along the normal, so no
+    buffering (which would double the vertices) is needed.
+    """
+    phi = (np.arange(sides) + (0.5 if outside else 0.0)) * 2 * np.pi / sides
+    nx, ny = np.cos(phi), np.sin(phi)
+    support = np.sqrt((a * nx) ** 2 + (b * ny) ** 2)
+    if outside:
+        # consecutive lines n_k . x = s_k meet where x solves a 2 x 2 system
+        s = support + grow
+        nx2, ny2, s2 = np.roll(nx, -1), np.roll(ny, -1), np.roll(s, -1)
+        det = nx * ny2 - ny * nx2
+        local = np.column_stack([(s * ny2 - s2 * ny) / det, (nx * s2 - nx2 * s) / det])
+    else:
+        local = np.column_stack([a * a * nx / support + grow * nx, b * b * ny / support + grow * ny])
+    c, s_ = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
+    return local @ np.array([[c, s_], [-s_, c]]) + np.asarray(center, float)
 
 
 def grown(obstacle, grow: float, sides: int, outside: bool):
@@ -80,12 +99,11 @@ def grown(obstacle, grow: float, sides: int, outside: bool):
 
     quad = max(2, sides // 4)
     if isinstance(obstacle, Circle):
-        r = obstacle.radius + grow
-        return Polygon(_tangent_polygon(obstacle.center, r, r, 0.0, sides, outside))
+        r = obstacle.radius
+        return Polygon(_tangent_polygon(obstacle.center, r, r, 0.0, sides, outside, grow))
     if isinstance(obstacle, Ellipse):
-        base = Polygon(_tangent_polygon(obstacle.center, *obstacle.axes, obstacle.yaw, sides, outside))
-    else:
-        base = Polygon(np.asarray(obstacle.vertices, float))
+        return Polygon(_tangent_polygon(obstacle.center, *obstacle.axes, obstacle.yaw, sides, outside, grow))
+    base = Polygon(np.asarray(obstacle.vertices, float))
     if grow <= 0:
         return base
     if outside:
@@ -142,7 +160,7 @@ def plan_free2d(
             if time.perf_counter() > deadline:
                 return Fallback(None, "the complete fallback ran out of time", timeout=True, sides=sides)
             path = _visibility_path(part, start, goal, deadline)
-            if path is None:
+            if not isinstance(path, np.ndarray):
                 return Fallback(
                     None, "the complete fallback ran out of time or size budget", timeout=True, sides=sides
                 )
@@ -170,6 +188,37 @@ def plan_free2d(
         sides *= 4
 
 
+def shortest_free2d(
+    obstacles,
+    clearance: float,
+    margin: float,
+    bounds_lo,
+    bounds_hi,
+    start,
+    goal,
+    bound: float = math.inf,
+    deadline: float = math.inf,
+    sides: int = SIDES,
+) -> Array | None:
+    """The shortest path in the outside free space if it is shorter than `bound`, else None.
+
+    The competitor of a found path (`planner.complete.fallback.competitor`):
+    no proof and no refinement of the sides, only `_visibility_path` with
+    entries ranked `bound` or more dropped, None also when start and goal
+    are apart in the outside free space or the deadline comes first.
+    """
+    start = tuple(map(float, start[:2]))
+    goal = tuple(map(float, goal[:2]))
+    lo, hi = tuple(map(float, bounds_lo[:2])), tuple(map(float, bounds_hi[:2]))
+    outer = _free(obstacles, clearance + margin, lo, hi, sides, True)
+    k = _component(outer, start)
+    part = getattr(outer, "geoms", [outer])[k] if k >= 0 else None
+    if part is None or not part.covers(_point(goal)):
+        return None
+    path = _visibility_path(part, start, goal, deadline, bound)
+    return path if isinstance(path, np.ndarray) else None
+
+
 def _point(p):
     from shapely.geometry import Point
 
@@ -183,8 +232,23 @@ def _rings(part) -> list[Array]:
     return [np.asarray(r.coords, float)[:-1] for r in [part.exterior, *part.interiors]]
 
 
-def _visibility_path(part, start, goal, deadline: float) -> Array | None:
-    """Dijkstra on the visibility graph of `part` (a shapely polygon holding start and goal)."""
+def _visibility_path(part, start, goal, deadline: float, bound: float = math.inf) -> Array | None | str:
+    """The shortest path in `part` (a shapely polygon holding start and goal) on its visibility graph.
+
+    A* from the start with the straight-line heuristic over the reflex ring
+    vertices, edges generated and checked lazily: a node closed at cost g
+    lists the nodes w its bitangents may reach (the tangency test below,
+    vectorised over every node), ranked by g + |u w| + |w goal|; the list is
+    checked with shapely's exact ``covers`` a batch at a time as its best
+    entry comes to the top of the open list. A* with a consistent
+    heuristic closes every node at its shortest distance, so an edge is
+    checked only when its rank is below the goal's final cost: the graph is
+    never built whole. Entries ranked `bound` or more are dropped (a
+    competitor that must beat a known length).
+
+    Returns the path, None when no path shorter than `bound` exists, or
+    ``"timeout"`` when the deadline came first.
+    """
     import shapely
 
     pts, prev, nxt = [], [], []
@@ -202,51 +266,65 @@ def _visibility_path(part, start, goal, deadline: float) -> Array | None:
     xy = np.vstack([np.array([start, goal]), *pts]) if pts else np.array([start, goal])
     m = len(xy)
     if m > MAX_NODES:
-        return None
+        return "timeout"
     pv = np.vstack([np.full((2, 2), np.nan), *prev]) if prev else np.full((2, 2), np.nan)
     nv = np.vstack([np.full((2, 2), np.nan), *nxt]) if nxt else np.full((2, 2), np.nan)
     pu, nu = pv - xy, nv - xy  # each node's ring neighbours, relative to it (NaN for start and goal)
+    h = np.hypot(xy[:, 0] - xy[1, 0], xy[:, 1] - xy[1, 1])
     shapely.prepare(part)
-    edges: list[tuple[int, int, float]] = []
-    cols = np.arange(m)
-    for i0 in range(0, m, 128):
-        if time.perf_counter() > deadline:
-            return None
-        rows = slice(i0, min(m, i0 + 128))
-        d = xy[None, :, :] - xy[rows, None, :]
-        ok = _tangent(pu[rows, None, :], nu[rows, None, :], d) & _tangent(pu[None], nu[None], d)
-        ok &= cols[None, :] > cols[rows, None]
-        a, b = np.nonzero(ok)
-        if not len(a):
-            continue
-        a = a + i0
-        lines = shapely.linestrings(np.stack([xy[a], xy[b]], axis=1))
-        seen = shapely.covers(part, lines)
-        lengths = np.hypot(*(xy[b] - xy[a]).T)
-        edges.extend(zip(a[seen].tolist(), b[seen].tolist(), lengths[seen].tolist()))
-    adj: list[list[tuple[int, float]]] = [[] for _ in range(m)]
-    for u, v, w in edges:
-        adj[u].append((v, w))
-        adj[v].append((u, w))
-    dist = [math.inf] * m
-    back = [-1] * m
-    dist[0] = 0.0
-    heap = [(0.0, 0)]
+    closed = np.zeros(m, bool)
+    back = np.full(m, -1)
+    g = np.full(m, math.inf)
+    lists: dict[int, tuple[Array, Array]] = {}  # node -> (candidate nodes, their ranks), best first
+    heap: list[tuple[float, int, int, int]] = []  # (rank, kind, node, parent or list position)
+    VERIFIED, LISTED = 0, 1
+
+    def close(u: int, cost: float, parent: int) -> None:
+        closed[u], g[u], back[u] = True, cost, parent
+        d = xy - xy[u]
+        ok = _tangent(pu[u], nu[u], d) & _tangent(pu, nu, d) & ~closed
+        cand = np.flatnonzero(ok)
+        rank = cost + np.hypot(d[cand, 0], d[cand, 1]) + h[cand]
+        keep = rank < bound
+        cand, rank = cand[keep], rank[keep]
+        order = np.argsort(rank, kind="stable")
+        if len(order):
+            lists[u] = (cand[order], rank[order])
+            heapq.heappush(heap, (float(rank[order[0]]), LISTED, u, 0))
+
+    close(0, 0.0, -1)
+    pops = 0
     while heap:
-        d0, u = heapq.heappop(heap)
-        if d0 > dist[u]:
+        pops += 1
+        if pops % 32 == 0 and time.perf_counter() > deadline:
+            return "timeout"
+        rank, kind, u, pos = heapq.heappop(heap)
+        if kind == VERIFIED:  # u reached from `pos` along a checked edge
+            if closed[u]:
+                continue
+            if u == 1:
+                back[1] = pos
+                break
+            close(u, rank - float(h[u]), pos)
             continue
-        if u == 1:
-            break
-        for v, w in adj[u]:
-            if d0 + w < dist[v]:
-                dist[v], back[v] = d0 + w, u
-                heapq.heappush(heap, (d0 + w, v))
-    if not math.isfinite(dist[1]):
+        cand, ranks = lists[u]
+        stop = min(len(cand), pos + max(8, pos))  # batches of 8, 8, 16, 32, ...: few checks wasted
+        batch = np.arange(pos, stop)
+        batch = batch[~closed[cand[batch]]]
+        if len(batch):
+            ends = xy[cand[batch]]
+            lines = shapely.linestrings(np.stack([np.broadcast_to(xy[u], ends.shape), ends], axis=1))
+            for i in batch[shapely.covers(part, lines)].tolist():
+                heapq.heappush(heap, (float(ranks[i]), VERIFIED, int(cand[i]), u))
+        if stop < len(cand):
+            heapq.heappush(heap, (float(ranks[stop]), LISTED, u, stop))
+        else:
+            del lists[u]
+    else:
         return None
     order = [1]
     while order[-1] != 0:
-        order.append(back[order[-1]])
+        order.append(int(back[order[-1]]))
     return xy[order[::-1]]
 
 
