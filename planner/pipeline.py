@@ -136,6 +136,9 @@ def _replan_wider(scene: Scene, widen: float) -> np.ndarray | None:
     return None if found.path is None else shortcut(wide, found.path)
 
 
+# The 2D search is weighted A* (`subgoal_search(weight=...)`): at most 1 % above the best path over
+# its sub-goals, and a 10,000-obstacle field expands a tenth of the entries (docs/results.md).
+SEARCH_WEIGHT = 1.01
 WALL_BOUND_AFTER = 10  # expansions the straight line gets before the wall bound is built
 
 
@@ -191,6 +194,7 @@ def plan_subgoal(
         time_limit_s=time_limit_s,
         lower_bound=_lower_bound(scene, scene.vehicle.clearance),
         bound_after=WALL_BOUND_AFTER,
+        weight=SEARCH_WEIGHT if scene.dim == 2 else 1.0,
     )
     if found.path is None:
         return _not_found(scene, world, found, t0, time_limit_s)

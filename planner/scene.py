@@ -327,29 +327,49 @@ _FIELDS = {
 }
 
 
+def _bounding_ball(o: Obstacle) -> tuple[tuple[float, ...], float]:
+    """A ball (centre, radius) holding the obstacle, from its fields in plain floats."""
+    if isinstance(o, (Circle, Sphere)):
+        return o.center, o.radius
+    if isinstance(o, (Ellipse, Ellipsoid)):
+        return o.center, max(o.axes)
+    if isinstance(o, (Rectangle, Box)):
+        return o.center, 0.5 * float(np.sqrt(sum(x * x for x in o.size)))
+    if isinstance(o, (Polygon, Prism)):
+        x0, y0 = o.points[0]
+        r = max((x - x0) ** 2 + (y - y0) ** 2 for x, y in o.points) ** 0.5
+        if isinstance(o, Polygon):
+            return (x0, y0), r
+        zc, hz = 0.5 * (o.z[0] + o.z[1]), 0.5 * (o.z[1] - o.z[0])
+        return (x0, y0, zc), (r * r + hz * hz) ** 0.5
+    x, y, z = o.base  # cylinder, cone
+    h = 0.5 * o.height
+    return (x, y, z + h), (o.radius**2 + h * h) ** 0.5
+
+
 def _check_clear(
     obstacles: tuple[Obstacle, ...], start: tuple, goal: tuple, bounds: Bounds, clearance: float
 ) -> None:
     """Start and goal at least clearance (+ `CLEARANCE_SLACK` x span) from every obstacle.
 
-    Circles and spheres (the bulk of large scenes) in one numpy pass; other shapes one
-    `signed_distance` call each for both points."""
+    One numpy pass over every obstacle's bounding ball (`_bounding_ball`):
+    a point farther than the clearance from the ball is that far from the
+    obstacle; circles and spheres are their ball, the exact answer. The few
+    other obstacles a ball does not clear get one `signed_distance` call
+    each for both points."""
     span = float(np.linalg.norm(bounds.hi - bounds.lo))
     need = clearance + CLEARANCE_SLACK * span
     pts = np.array([start, goal], float)
-    d = np.full((len(obstacles), 2), np.inf)
-    balls = [(i, o) for i, o in enumerate(obstacles) if isinstance(o, (Circle, Sphere))]
-    if balls:
-        centers = np.array([o.center for _, o in balls], float)
-        radii = np.array([o.radius for _, o in balls], float)
-        k = centers.shape[1]
-        d[[i for i, _ in balls]] = (
-            np.linalg.norm(pts[None, :, :k] - centers[:, None, :], axis=2) - radii[:, None]
-        )
-    ball_set = {i for i, _ in balls}
-    for i, o in enumerate(obstacles):
-        if i not in ball_set:
-            d[i] = o.signed_distance(pts)
+    if not obstacles:
+        return
+    balls = [_bounding_ball(o) for o in obstacles]
+    centers = np.array([c for c, _ in balls], float)
+    radii = np.array([r for _, r in balls], float)
+    k = centers.shape[1]
+    d = np.linalg.norm(pts[None, :, :k] - centers[:, None, :], axis=2) - radii[:, None]
+    for i in np.flatnonzero((d <= need).any(axis=1)).tolist():
+        if not isinstance(obstacles[i], (Circle, Sphere)):
+            d[i] = obstacles[i].signed_distance(pts)
     bad = np.argwhere(d <= need)
     if len(bad):
         i, j = (int(x) for x in bad[np.lexsort((bad[:, 0], bad[:, 1]))][0])

@@ -175,3 +175,42 @@ def test_box_and_prism_entries_are_exact_on_rounded_edges_and_corners():
         assert abs(o.signed_distance((a + t * (b - a))[None])[0] - m) < 1e-9
         assert np.all(dist[ts < t - 1e-9] >= m - 1e-7)
     assert hits > 300
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_lazy_fcl_solids_answer_as_the_broadphase_manager(dim):
+    """Beyond LAZY_FCL_ABOVE obstacles fcl solids are made on first use and asked pairwise about the
+    obstacles whose boxes meet the query's: the same answers as one broadphase manager over all."""
+    rng = np.random.default_rng(dim)
+    obstacles: list = []
+    for i in range(150):
+        c = rng.uniform(0, 30, dim)
+        if dim == 2:
+            kind = i % 4
+            if kind == 0:
+                obstacles.append(Circle(tuple(c), float(rng.uniform(0.3, 1.5))))
+            elif kind == 1:
+                obstacles.append(Ellipse(tuple(c), (1.2, 0.5), float(rng.uniform(0, 180))))
+            elif kind == 2:
+                obstacles.append(Rectangle(tuple(c), (2.0, 0.7), float(rng.uniform(0, 180))))
+            else:
+                obstacles.append(Polygon(((c[0], c[1]), (c[0] + 1.5, c[1] + 0.2), (c[0] + 0.4, c[1] + 1.3))))
+        else:
+            kind = i % 3
+            if kind == 0:
+                obstacles.append(Sphere(tuple(c), float(rng.uniform(0.3, 1.5))))
+            elif kind == 1:
+                obstacles.append(Box(tuple(c), (2.0, 1.0, 1.5), float(rng.uniform(0, 90))))
+            else:
+                obstacles.append(Cylinder(tuple(c), 0.8, 2.0))
+    eager = CollisionWorld(obstacles, 0.3, dim, lazy=False)
+    lazy = CollisionWorld(obstacles, 0.3, dim, lazy=True)
+    hits = 0
+    for _ in range(1500):
+        a = rng.uniform(0, 30, dim)
+        b = a + rng.normal(0, 1, dim) * rng.choice([0.3, 3.0, 30.0])
+        assert lazy.point_free(a) == eager.point_free(a)
+        assert lazy.segment_hits(a, b) == eager.segment_hits(a, b)
+        assert lazy.segment_free(a, b) == eager.segment_free(a, b)
+        hits += bool(eager.segment_hits(a, b))
+    assert 200 < hits < 1400

@@ -48,9 +48,9 @@ def _convex_prism(footprint_ccw: Array, zmin: float, zmax: float) -> fcl.Convex:
 
 
 def _polygon_prism(o) -> tuple[fcl.CollisionGeometry, fcl.Transform]:
-    lo, hi = o.aabb()
-    half = float(max(hi - lo)) + 1.0
-    return _convex_prism(o.vertices, -half, half), fcl.Transform()
+    v = o.vertices
+    half = float(np.ptp(v, axis=0).max()) + 1.0  # as tall as the footprint is wide, plus one
+    return _convex_prism(v, -half, half), fcl.Transform()
 
 
 def _rectangle(o) -> tuple[fcl.CollisionGeometry, fcl.Transform]:

@@ -101,22 +101,29 @@ def obstacle_boxes(obstacles: Sequence[Obstacle], dim: int) -> tuple[Array, Arra
 class CollisionWorld:
     """Point, segment and path queries against convex obstacles grown by a clearance."""
 
-    def __init__(self, obstacles: Sequence[Obstacle], clearance: float, dim: int, bounds=None):
+    def __init__(
+        self, obstacles: Sequence[Obstacle], clearance: float, dim: int, bounds=None, lazy: bool | None = None
+    ):
         self.obstacles = tuple(obstacles)
         self.clearance = float(clearance)
         self.dim = dim
         self.bounds = bounds
         self.checks = 0  # fcl broadphase queries made, for PlanResult stats
         self._geom_index: dict[int, int] = {}
-        self._objects = []
-        for i, obstacle in enumerate(self.obstacles):
-            geom, tf = fcl_geometry(obstacle)
-            self._geom_index[id(geom)] = i
-            self._objects.append(fcl.CollisionObject(geom, tf))
-        self._manager = fcl.DynamicAABBTreeCollisionManager()
-        if self._objects:
-            self._manager.registerObjects(self._objects)
-        self._manager.setup()
+        # Up to `LAZY_FCL_ABOVE` obstacles: one fcl broadphase manager over all of them. Beyond, the
+        # fcl solids are made on first use and a query asks fcl about the obstacles whose box its box
+        # meets (`_candidates`): a 10,000-obstacle plan touches a few hundred of them.
+        self._lazy = len(self.obstacles) > LAZY_FCL_ABOVE if lazy is None else bool(lazy)
+        self._objects: list = [None] * len(self.obstacles)
+        self._manager = None
+        self._candidate_grid: _BoxGrid | None = None
+        if not self._lazy:
+            for i in range(len(self.obstacles)):
+                self._object(i)
+            self._manager = fcl.DynamicAABBTreeCollisionManager()
+            if self._objects:
+                self._manager.registerObjects(self._objects)
+            self._manager.setup()
         # Every shape with an exact entry: first_hit needs no fcl query (see _first_hit_exact).
         self._all_exact = all(getattr(o, "segment_entry", None) is not None for o in self.obstacles)
         self._boxes: tuple[Array, Array] | None = None  # see _grown_boxes
@@ -141,13 +148,49 @@ class CollisionWorld:
         p = np.asarray(p, float)
         return np.array([p[0], p[1], 0.0]) if self.dim == 2 else p[:3].copy()
 
-    def _query(self, geom: fcl.CollisionGeometry, tf: fcl.Transform, first_only: bool) -> set[int]:
+    def _object(self, i: int) -> fcl.CollisionObject:
+        """Obstacle i's fcl object, made on first use."""
+        obj = self._objects[i]
+        if obj is None:
+            geom, tf = fcl_geometry(self.obstacles[i])
+            self._geom_index[id(geom)] = i
+            obj = self._objects[i] = fcl.CollisionObject(geom, tf)
+        return obj
+
+    def _candidates(self, lo: list, hi: list):
+        """Obstacles whose box (padded by the rounding slack) meets the box lo..hi (the world's dim)."""
+        blo, bhi = self._grown_lists(0.0)
+        if self._candidate_grid is None:
+            self._candidate_grid = _BoxGrid(*self._grown_boxes(0.0), self._slack)
+        near = self._candidate_grid.near(lo, hi)
+        if near is None:
+            glo, ghi = self._grown_boxes(0.0)
+            ok = np.ones(glo.shape[1], bool)
+            for k in range(self.dim):
+                ok &= (glo[k] <= hi[k]) & (ghi[k] >= lo[k])
+            near = ok.nonzero()[0].tolist()
+        dims = range(self.dim)
+        return [i for i in near if all(blo[i][k] <= hi[k] and bhi[i][k] >= lo[k] for k in dims)]
+
+    def _query(
+        self, geom: fcl.CollisionGeometry, tf: fcl.Transform, first_only: bool, lo: Array, hi: Array
+    ) -> set[int]:
+        """The obstacles the solid `geom` at `tf` touches (lo..hi: a box round it, in 3D)."""
         self.checks += 1
-        if not self._objects:
+        if not self.obstacles:
             return set()
-        data = fcl.CollisionData(request=_REQUEST_FIRST if first_only else _REQUEST_ALL)
-        self._manager.collide(fcl.CollisionObject(geom, tf), data, fcl.defaultCollisionCallback)
+        query = fcl.CollisionObject(geom, tf)
         found: set[int] = set()
+        if self._manager is None:
+            pad = 1e-9 * (1.0 + float(np.abs(lo).max()) + float(np.abs(hi).max()))
+            for i in self._candidates((lo - pad).tolist(), (hi + pad).tolist()):
+                if fcl.collide(query, self._object(i), _REQUEST_FIRST, fcl.CollisionResult()):
+                    found.add(i)
+                    if first_only:
+                        break
+            return found
+        data = fcl.CollisionData(request=_REQUEST_FIRST if first_only else _REQUEST_ALL)
+        self._manager.collide(query, data, fcl.defaultCollisionCallback)
         for contact in data.result.contacts:
             for g in (contact.o1, contact.o2):
                 index = self._geom_index.get(id(g))
@@ -160,10 +203,11 @@ class CollisionWorld:
         pa, pb = self._lift(a), self._lift(b)
         dx, dy, dz = float(pb[0] - pa[0]), float(pb[1] - pa[1]), float(pb[2] - pa[2])
         length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        lo, hi = np.minimum(pa, pb) - radius, np.maximum(pa, pb) + radius
         if length < 1e-12:
-            return self._query(fcl.Sphere(radius), fcl.Transform(pa), first_only)
+            return self._query(fcl.Sphere(radius), fcl.Transform(pa), first_only, lo, hi)
         tf = fcl.Transform(_quaternion_z_to(dx / length, dy / length, dz / length), (pa + pb) * 0.5)
-        return self._query(fcl.Capsule(radius, length), tf, first_only)
+        return self._query(fcl.Capsule(radius, length), tf, first_only, lo, hi)
 
     def in_bounds(self, p, tol: float = 1e-9) -> bool:
         if self._bounds_lh is None:
@@ -180,7 +224,8 @@ class CollisionWorld:
         if not self.in_bounds(p):
             return False
         radius = max(self.clearance if clearance is None else clearance, _MIN_RADIUS)
-        return not self._query(fcl.Sphere(radius), fcl.Transform(self._lift(p)), True)
+        q = self._lift(p)
+        return not self._query(fcl.Sphere(radius), fcl.Transform(q), True, q - radius, q + radius)
 
     def segment_free(self, a, b, clearance: float | None = None) -> bool:
         """The capsule swept from a to b touches no obstacle, and both ends lie in the bounds."""
@@ -409,6 +454,7 @@ class CollisionWorld:
         return [self.first_hit(p, q, clearance) for p, q in zip(a, b)]
 
 
+LAZY_FCL_ABOVE = 1000  # obstacles beyond which fcl solids are made on first use (see CollisionWorld.__init__)
 _GRID_AFTER = 8  # exact first-hit batches a world answers before it builds its cell grid
 
 

@@ -26,7 +26,9 @@ def rotation_2d(yaw_rad: float) -> Array:
 
 def polygon_signed_area(vertices: Array) -> float:
     x, y = vertices[:, 0], vertices[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    # the shoelace sum with slices (np.roll's per-call cost dominated for small polygons)
+    inner = float(np.dot(x[:-1], y[1:]) - np.dot(y[:-1], x[1:]))
+    return 0.5 * (inner + float(x[-1] * y[0] - y[-1] * x[0]))
 
 
 def ccw(vertices: Array) -> Array:
@@ -34,24 +36,33 @@ def ccw(vertices: Array) -> Array:
     return vertices if polygon_signed_area(vertices) > 0 else vertices[::-1].copy()
 
 
-def is_convex_polygon(vertices: Array, tol: float = 1e-12) -> bool:
-    """True for a simple convex polygon (collinear vertices allowed, either winding)."""
-    v = np.asarray(vertices, float)
-    if len(v) < 3:
+def is_convex_polygon(vertices, tol: float = 1e-12) -> bool:
+    """True for a simple convex polygon (collinear vertices allowed, either winding).
+
+    Plain float arithmetic (a scene's polygons have a handful of vertices,
+    where numpy's per-call overhead dominated loading 10,000 of them).
+    """
+    v = [(float(x), float(y)) for x, y in np.asarray(vertices, float).reshape(-1, 2).tolist()]
+    n = len(v)
+    if n < 3:
         return False
-    e = np.roll(v, -1, axis=0) - v
-    if np.any(np.hypot(e[:, 0], e[:, 1]) <= tol):
+    e = [(v[(i + 1) % n][0] - v[i][0], v[(i + 1) % n][1] - v[i][1]) for i in range(n)]
+    if any(math.hypot(ex, ey) <= tol for ex, ey in e):
         return False
-    cross = e[:, 0] * np.roll(e[:, 1], -1) - e[:, 1] * np.roll(e[:, 0], -1)
-    scale = tol * float(np.max(np.abs(v)) + 1.0) ** 2
-    if not (np.all(cross >= -scale) or np.all(cross <= scale)):
+    cross = [e[i][0] * e[(i + 1) % n][1] - e[i][1] * e[(i + 1) % n][0] for i in range(n)]
+    scale = tol * (max(max(abs(x), abs(y)) for x, y in v) + 1.0) ** 2
+    if not (all(c >= -scale for c in cross) or all(c <= scale for c in cross)):
         return False
-    if abs(polygon_signed_area(v)) <= scale:
+    area = 0.5 * sum(v[i][0] * v[(i + 1) % n][1] - v[i][1] * v[(i + 1) % n][0] for i in range(n))
+    if abs(area) <= scale:
         return False
     # A convex polygon turns once: the edge angles' total change is 2*pi.
-    ang = np.arctan2(e[:, 1], e[:, 0])
-    turn = np.angle(np.exp(1j * (np.roll(ang, -1) - ang)))
-    return bool(abs(abs(turn.sum()) - 2 * np.pi) < 1e-6)
+    ang = [math.atan2(ey, ex) for ex, ey in e]
+    turn = 0.0
+    for i in range(n):
+        d = ang[(i + 1) % n] - ang[i]
+        turn += math.atan2(math.sin(d), math.cos(d))
+    return abs(abs(turn) - 2 * math.pi) < 1e-6
 
 
 def segment_point_distance(points: Array, a: Array, b: Array) -> Array:

@@ -91,6 +91,7 @@ def subgoal_search(
     time_limit_s: float = 5.0,
     lower_bound: Callable[[Array], float] | None = None,
     bound_after: int = 0,
+    weight: float = 1.0,
 ) -> SearchResult:
     """Shortest sequence of sub-goals from start to goal found best-first.
 
@@ -115,6 +116,12 @@ def subgoal_search(
     the first blocked one exactly as a segment-by-segment walk would. An
     entry whose first point is already closed when it would be pushed is
     not pushed: popping it could only find that point closed.
+
+    `weight` > 1 ranks by g + weight x (straight line to the goal), weighted
+    A*: the path found is at most `weight` times the best one over the same
+    sub-goals, and a search across a long field of obstacles expands a
+    fraction of the entries (the 2D planner's `SEARCH_WEIGHT`). With a
+    `lower_bound` keep it 1: the re-ranking compares unweighted bounds.
     """
     deadline = time.perf_counter() + time_limit_s
     dist = math.dist
@@ -145,7 +152,7 @@ def subgoal_search(
             cost += dist(prev, q)
             prev = q
         counter += 1
-        heapq.heappush(heap, (cost + dist(prev, goal_t), counter, node, chain, lower_bound is None))
+        heapq.heappush(heap, (cost + weight * dist(prev, goal_t), counter, node, chain, lower_bound is None))
 
     to_goal = [(goal_t, goal_key)]
     push(0, to_goal)
