@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from planner.bench.scaling import family_paths, fit_power_law, format_scaling, measure
@@ -43,3 +44,20 @@ def test_families_are_grouped_and_measured(tmp_path):
     assert all(p.status == "ok" for p in fits[0].points) and fits[0].exponent is not None
     table = format_scaling(fits)
     assert "scale2d-line | astar" in table and "n=9 ms" in table
+
+
+def test_large_scenes_continue_a_family_at_its_density(tmp_path):
+    from planner.bench.large import large_families
+    from planner.scene import Scene
+
+    base = tmp_path / "scale2d-disjoint-1000.json"
+    template = [{"type": "circle", "center": [5, 5], "radius": 0.5}]
+    base.write_text(json.dumps({"obstacles": template}))
+    large = large_families({"scale2d-disjoint": [(1000, base)]}, tmp_path / "large", counts=(40,))
+    [(n, path)] = large["scale2d-disjoint"]
+    scene = Scene.load(path)
+    assert n == 40 and len(scene.obstacles) == 40 and scene.bounds.max == (20.0, 20.0)
+    centers = np.array([o.center for o in scene.obstacles])
+    gaps = np.linalg.norm(centers[:, None] - centers[None], axis=2) + 100 * np.eye(40)
+    assert gaps.min() >= 1.1 - 1e-3  # bounding circles apart, and 0.1 m more
+    assert large_families({"scale3d-overlap": [(1000, base)]}, tmp_path / "none") == {}

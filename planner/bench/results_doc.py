@@ -13,13 +13,16 @@ from __future__ import annotations
 import importlib.metadata
 import os
 import platform
+import shutil
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from planner.bench.bench import BenchRow, run
+from planner.bench.large import cli_seconds, large_families
 from planner.bench.progress import Progress
 from planner.bench.scaling import DEFAULT_METHODS as SCALING_METHODS
 from planner.bench.scaling import ScalingFit, family_paths, format_scaling, measure
@@ -224,6 +227,10 @@ def write_results(
         (scene_path(case.scene), methods_for(Scene.load(scene_path(case.scene)).dim)) for case in PAPER_CASES
     ]
     families = family_paths(shared_scenes()) if scaling and shared_scenes().is_dir() else {}
+    large_dir = Path(tempfile.mkdtemp(prefix="geoplan-large-"))
+    for family, members in large_families(families, large_dir).items():
+        families[family] = sorted(families[family] + members)
+    largest = [(family, members[-1][1]) for family, members in families.items() if members[-1][0] >= 10000]
     with progress or Progress(title="planner bench --paper") as bar:
         bar.expect(
             sum(len(methods) for _, methods in cases) * max(1, repeat)
@@ -243,8 +250,12 @@ def write_results(
             from planner.bench.results_figures import scaling_figure
 
             scaling_figure(fits, img / "scaling.png")
+        processes = [(path.stem, *cli_seconds(path, scaling_repeat)) for _, path in largest]
+        shutil.rmtree(large_dir, ignore_errors=True)
         elapsed = time.perf_counter() - t0
-        text = _markdown(rows, comparison, checks, figures, fits, repeat, scaling_repeat, command, elapsed)
+        text = _markdown(
+            rows, comparison, checks, figures, fits, repeat, scaling_repeat, command, elapsed, processes
+        )
         out_dir.mkdir(parents=True, exist_ok=True)
         md = out_dir / "results.md"
         md.write_text(text)
@@ -252,7 +263,9 @@ def write_results(
     return md
 
 
-def _markdown(rows, comparison, checks, figures, fits, repeat, scaling_repeat, command, elapsed) -> str:
+def _markdown(
+    rows, comparison, checks, figures, fits, repeat, scaling_repeat, command, elapsed, processes=()
+) -> str:
     info = machine()
     scene_dir = shared_scenes() if shared_scenes().is_dir() else DATA
     parts = [
@@ -306,11 +319,23 @@ def _markdown(rows, comparison, checks, figures, fits, repeat, scaling_repeat, c
             "## Scaling",
             "",
             f"Median planning time ({scaling_repeat} runs) against obstacle count on the scaling families, "
-            "with k fitted by least squares on log time against log n (`planner/bench/scaling.py`).",
+            "with k fitted by least squares on log time against log n (`planner/bench/scaling.py`). "
+            "The 2D families go on past the shared scenes' 1,000 obstacles to 3,000 and 10,000: the same "
+            "obstacles at the same density in a larger square (`planner/bench/large.py`).",
             "",
             format_scaling(fits),
             "",
             "![scaling](img/scaling.png)",
+            "",
+        ]
+    if processes:
+        parts += [
+            f"The whole `planner plan SCENE` process on 10,000 obstacles (median wall time of {scaling_repeat} "
+            "runs: start-up, loading and validating the scene, planning, certifying, printing):",
+            "",
+            "| scene | `planner plan` s | exit status |",
+            "|---|---|---|",
+            *[f"| {name} | {seconds:.2f} | {code} |" for name, seconds, code in processes],
             "",
         ]
     return "\n".join(parts)
