@@ -14,7 +14,9 @@ service's full read of the vehicle, so that the vehicle is held early:
    from every zone. Held, the vehicle never flies toward a half-written item
    (ArduPilot writes an upload in place; PX4 keeps the item number, not the
    item, across an upload);
-3. the full read, then the continuation: the current item mapped back to the
+3. the fence and mission read again (parameters and home are the last full
+   read's: a full parameter download takes tens of seconds on a lossy link),
+   then the continuation: the current item mapped back to the
    operator's mission through the previous plan's seq_map (the first operator
    item at or after it); the operator's mission gets a waypoint at the held
    position just before it, so every item already flown stays and the first
@@ -62,6 +64,7 @@ from companion.planning.limits import LimitsError
 from companion.service import inflight, own_uploads, report
 from companion.service.flight_state import COPTER_AUTO, PLANE_AUTO, FlightState, is_plane, read_flight_state
 from companion.service.route_ahead import clear_of, disk_clear, new_zones, route_ahead
+from companion.service.snapshot import read_plans
 from companion.transfer.compare import plans_equal
 from companion.transfer.vehicle_form import from_vehicle, has_home_item
 from companion.transfer.verified import UploadStatus, upload_verified
@@ -269,11 +272,11 @@ async def _safe(conn: Connection, hold: Hold, detail: str) -> report.Report:
 Outcome = tuple[str, report.Report, Any]  # (PassStatus value, report, Planned or None)
 
 
-async def react(conn: Connection, service: Any, why: str, read_vehicle: Callable, plan_vehicle: Callable):
+async def react(conn: Connection, service: Any, why: str, plan_vehicle: Callable):
     """The in-flight reaction to a new fence (`Outcome`), or None when the service's pass is to handle it.
 
     `service` is the Service (its memory: `new_fence`, `seen_fence`, `ours`, `source`, `seq_map`, `home`,
-    `params`, updated here); `read_vehicle(conn)` reads a Snapshot, `plan_vehicle(snap, config, source)`
+    `params`, updated here); `plan_vehicle(snap, config, source)`
     plans a mission (raises PlanRefused)."""
     mem, config = service.memory, service.config
     if config.inflight.policy != "replan" or "new fence" not in why or "new mission" in why:
@@ -321,7 +324,7 @@ async def react(conn: Connection, service: Any, why: str, read_vehicle: Callable
                 None,
             )
     t0 = time.monotonic()
-    return await _replan(conn, service, hold, world, buffer_m, t0, read_vehicle, plan_vehicle)
+    return await _replan(conn, service, hold, world, buffer_m, t0, plan_vehicle)
 
 
 async def _replan(
@@ -331,7 +334,6 @@ async def _replan(
     world: FenceWorld,
     buffer_m: float,
     t0: float,
-    read_vehicle,
     plan_vehicle,
 ):
     mem, config = service.memory, service.config
@@ -339,9 +341,12 @@ async def _replan(
         if hold.commands:
             await _mode(conn, hold.mode)
         held = await _held(conn, hold)
-        snap = await read_vehicle(conn)
     except LinkError as exc:
         return "failed", await _safe(conn, hold, f"could not hold the vehicle: {exc}"), None
+    try:
+        snap = await read_plans(conn, mem.params, mem.home)
+    except LinkError as exc:
+        return "failed", await _safe(conn, hold, f"could not read the fence and mission: {exc}"), None
     assert held.position is not None and held.mission is not None
     mem.seen_fence, mem.fence_id = list(snap.fence), snap.fence_id
     mem.home, mem.params, mem.counts = snap.home, snap.params, (len(snap.mission), len(snap.fence))

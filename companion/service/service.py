@@ -40,7 +40,7 @@ from companion.geo.fence_world import FenceWorld, fence_to_world
 from companion.geo.geodesy import GeoPoint
 from companion.mavlink.connection import ConnectConfig, Connection, connect
 from companion.mavlink.errors import LinkError
-from companion.mavlink.heartbeat import Autopilot, Flavour, HeartbeatError, HeartbeatResult
+from companion.mavlink.heartbeat import Autopilot, HeartbeatError, HeartbeatResult
 from companion.mavlink.items import MissionItem
 from companion.mavlink.mission import MissionError, MissionResult, MissionType, TransferConfig
 from companion.mavlink.mission_count import plan_count
@@ -55,8 +55,9 @@ from companion.service import inflight, own_uploads, replan, report
 from companion.service.config import ServiceConfig
 from companion.service.flight_state import read_flight_state
 from companion.service.inflight import Verdict
+from companion.service.snapshot import Snapshot, read_vehicle
 from companion.transfer.compare import plans_equal
-from companion.transfer.vehicle_form import for_vehicle, from_vehicle, takeoff_without_course
+from companion.transfer.vehicle_form import for_vehicle, takeoff_without_course
 from companion.transfer.verified import UploadOutcome, UploadStatus, upload_verified
 
 log = logging.getLogger("geoplan.service")
@@ -84,25 +85,6 @@ class PassStatus(Enum):
             PassStatus.LINK_ERROR: 1,
             PassStatus.DEFERRED: 5,
         }[self]
-
-
-@dataclass(frozen=True)
-class Snapshot:
-    """Everything planning needs, as read from the vehicle."""
-
-    autopilot: Autopilot
-    params: dict[str, float]
-    home: GeoPoint
-    fence: list[MissionItem]
-    mission: list[MissionItem]  # as stored: ArduPilot's seq 0 is home
-    mission_id: int = 0  # the vehicle's opaque ids (0: none given)
-    fence_id: int = 0
-
-    @property
-    def mission_with_home(self) -> list[MissionItem]:
-        """The mission with seq 0 = home, the shape mission.py plans (PX4 stores no home item:
-        home is put in front and its DO_JUMP targets move up by one, `vehicle_form`)."""
-        return from_vehicle(list(self.mission), self.autopilot, self.home)
 
 
 @dataclass(frozen=True)
@@ -202,32 +184,6 @@ def connect_config(config: ServiceConfig) -> ConnectConfig:
     )
 
 
-async def read_vehicle(conn: Connection, timeout_s: float = 5.0) -> Snapshot:
-    """Parameters, home, fence and mission (raises LinkError)."""
-    params = {name: float(p.value) for name, p in (await conn.params.get_all()).items()}
-    fence = await conn.mission.download_with_id(MissionType.FENCE)
-    mission = await conn.mission.download_with_id(MissionType.MISSION)
-    home = _ardupilot_home(conn.autopilot, mission.items)
-    if (
-        home is None
-    ):  # PX4, or ArduPilot before home is set: HOME_POSITION (streamed about 1 Hz, or requested)
-        h = await conn.telemetry.home(timeout_s=timeout_s)
-        home = GeoPoint(h.lat_deg, h.lon_deg, h.alt_msl_m)
-    return Snapshot(
-        conn.autopilot, params, home, fence.items, mission.items, mission.opaque_id, fence.opaque_id
-    )
-
-
-def _ardupilot_home(autopilot: Autopilot, mission: list[MissionItem]) -> GeoPoint | None:
-    """ArduPilot stores home as mission seq 0 (AMSL); (0, 0) there means home is not set yet."""
-    if autopilot.flavour is not Flavour.ARDUPILOT or not mission:
-        return None
-    h = mission[0]
-    if h.lat_deg == 0.0 and h.lon_deg == 0.0:
-        return None
-    return GeoPoint(h.lat_deg, h.lon_deg, h.alt_m)
-
-
 # ---------------------------------------------------------------- the service
 
 
@@ -249,7 +205,11 @@ class _Memory:
     new_fence_id: int = 0
     home: GeoPoint | None = None  # home and parameters as last read
     params: dict[str, float] | None = None
+    unanswered: int = 0  # watch polls in a row without a MISSION_COUNT
     uploads: list[tuple[list[MissionItem], list[MissionItem]]] = field(default_factory=list)  # own_uploads
+
+
+UNANSWERED_POLLS = 5  # then the link is taken as broken and reconnected
 
 
 class Service:
@@ -488,8 +448,12 @@ class Service:
             suspect_fence = current.fence_id != mem.fence_id
         else:
             counts = (await plan_count(conn, MissionType.MISSION), await plan_count(conn, MissionType.FENCE))
-            if None in counts:
-                raise MissionError(MissionResult.TIMEOUT, "no MISSION_COUNT while watching")
+            if None in counts:  # lost on a lossy link: ask again next poll; a dead link ends by its heartbeat
+                mem.unanswered += 1
+                if mem.unanswered >= UNANSWERED_POLLS:
+                    raise MissionError(MissionResult.TIMEOUT, f"no MISSION_COUNT in {mem.unanswered} polls")
+                return None
+            mem.unanswered = 0
             full = mem.polls % self.config.watch.full_check_every == 0
             suspect_mission = full or counts[0] != (mem.counts or (None, None))[0]
             suspect_fence = full or counts[1] != (mem.counts or (None, None))[1]
@@ -513,7 +477,10 @@ class Service:
         return " and ".join(reasons) or None
 
     async def _session(self, conn: Connection, stop: asyncio.Event) -> None:
-        await self.one_pass(conn)
+        if self.memory.seen_fence is None:
+            await self.one_pass(conn)
+        else:  # reconnected: what changed meanwhile is dealt with as a change seen while watching
+            await self._replan(conn, await self.changed(conn) or "")
         poll = self.config.watch.poll_interval_s
         while not stop.is_set():
             try:
@@ -526,15 +493,19 @@ class Service:
             why = await self.changed(conn)
             if why:
                 log.info("%s from the ground station: replanning", why)
-                if done := await replan.react(conn, self, why, read_vehicle, plan_vehicle):
-                    self._finish(conn, PassResult(PassStatus(done[0]), done[1], done[2]))
-                    continue
-                await self.one_pass(conn, why=why)
+                await self._replan(conn, why)
             elif self.memory.deferred is not None:
                 state = await read_flight_state(conn)
                 if not inflight.holds(state, self.config.inflight.policy):
                     log.info(inflight.resumed(state))
                     await self.one_pass(conn, why=self.memory.deferred)
+
+    async def _replan(self, conn: Connection, why: str) -> None:
+        """The in-flight reaction where it applies (`replan.react`), else a pass."""
+        if why and (done := await replan.react(conn, self, why, plan_vehicle)):
+            self._finish(conn, PassResult(PassStatus(done[0]), done[1], done[2]))
+            return
+        await self.one_pass(conn, why=why)
 
     async def run(self, stop: asyncio.Event | None = None) -> None:
         """Connect, plan, watch and replan until `stop` is set; reconnect with backoff on any link error."""
