@@ -6,16 +6,17 @@ exists. Before the planner says ``unreachable`` it asks this module, which
 works on the free space F = bounds minus the union of the obstacles grown by
 the clearance, polygonised twice with shapely:
 
-- **outside** (a superset of every grown obstacle): circles and ellipses as
-  the polygons of `sides` tangent lines, polygon corners rounded with arcs
+- **outside** (a superset of every grown obstacle): circles and ellipses
+  (grown: the ellipse's supporting lines moved out by the clearance) as the
+  polygons of `sides` tangent lines, polygon corners rounded with arcs
   whose chords are pushed out beyond the true arc (GEOS's round buffer of
   radius c / cos(pi / (2 q)), q = sides / 4 segments a quarter turn). Every path in the
   outside free space keeps the clearance. If start and goal share a
   component there, the shortest path in it is found on its visibility graph
   (reflex ring vertices, bitangent edges, visibility by shapely's exact
-  ``covers``, Dijkstra), so the result is at most the polygonisation's
-  overhead above the optimum: tan(pi/n) / (pi/n) of a wrapped arc, 0.32 %
-  for n = 32.
+  ``covers``; A* generating and checking edges lazily, `_visibility_path`),
+  so the result is at most the polygonisation's overhead above the
+  optimum: tan(pi/n) / (pi/n) of a wrapped arc, 0.32 % for n = 32.
 - **inside** (a subset of every grown obstacle): vertices on the true
   boundary (inscribed polygons, GEOS's round buffer). If start and goal lie
   in different components of the inside free space, they lie in different
@@ -26,6 +27,10 @@ The two differ by the sagitta, R (1 / cos(pi / n) - 1) for a grown radius R
 multiplied by 4 up to `MAX_SIDES` (sagitta 7.5e-5 R), and a gap narrower
 than the last sagitta is reported as too narrow to fly (``unreachable``,
 naming it), the only ``unreachable`` that is not a proof.
+
+`shortest_free2d` is the same shortest path without the proof, for the
+search's competitor (`planner.complete.fallback.competitor`): only paths
+shorter than a given length, over the obstacles a caller picks.
 """
 
 from __future__ import annotations
@@ -43,7 +48,7 @@ Array = np.ndarray
 
 SIDES = 32  # tangent lines per circle or ellipse (and 4 * QUAD arcs per polygon corner turn)
 MAX_SIDES = 512
-MAX_NODES = 20000  # beyond this many reflex vertices the O(n^2) candidate test is not attempted
+MAX_NODES = 20000  # beyond this many reflex vertices the visibility graph (O(n) per closed node) is not tried
 
 
 @dataclass(frozen=True)
