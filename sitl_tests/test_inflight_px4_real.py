@@ -118,3 +118,38 @@ def test_replan_goes_round_a_new_circle_across_the_current_leg_on_real_px4(tmp_p
     finally:
         service.stop()
         sitl.stop()
+
+
+def test_fence_changes_behind_and_round_the_vehicle_on_real_px4(tmp_path):
+    """On the SIH quad: a circle beside the climb-out, already flown, changes the operator's plan but not the
+    route ahead (no hold, no upload, a NOTICE); then a 60 m circle round the quad: nothing uploaded, a
+    CRITICAL naming the zone; AUTO.MISSION throughout, MISSION_CURRENT in order."""
+    sitl, service, plan = fly_planned_lane(tmp_path, "quad", "replan")
+    try:
+        gcs, rec = sitl.gcs, Record()
+        assert gcs is not None
+        assert pump(gcs, rec, lambda: rec.east_north[1] > 300 and rec.alt_m > 20, 180), rec.east_north
+        uploads = service.count("uploaded and verified")
+        behind = list(plan.fence) + [exclusion_circle(60.0, 100.0, 30.0)]  # 30 m beside the flown climb-out
+        assert upload_fence(gcs, rec, behind)
+        t1 = time.monotonic()
+        kept = pump(gcs, rec, lambda: rec.said("geoplan", t1) is not None, 20)
+        here = rec.east_north
+        assert upload_fence(gcs, rec, behind + [exclusion_circle(here[0], here[1] + 30.0, 60.0)])
+        t2 = time.monotonic()
+        held = pump(gcs, rec, lambda: rec.said("geoplan", t2) is not None, 20)
+        pump(gcs, rec, lambda: False, 2.0)
+        texts = [(round(t - t1, 1), sev, x) for t, sev, x in rec.texts if "geoplan" in x and t >= t1]
+        seqs = [s for _, s in rec.seqs]
+        modes = [mode_name(m) for t, m in rec.modes if t >= t1]  # mode changes after the first fence change
+        print(
+            f"real PX4 quad, fence changes behind and round the vehicle: {texts}; MISSION_CURRENT {seqs}; modes {modes}"
+        )
+        assert kept and "new fence clear of route: mission kept" in texts[0][2], texts
+        assert held and texts[1][1] == M.MAV_SEVERITY_CRITICAL and "VEHICLE" in texts[1][2], texts
+        assert service.count("uploaded and verified") == uploads, "uploaded in flight"
+        assert not modes and mode_name(rec.modes[-1][1]) == "AUTO.MISSION", modes
+        assert seqs == sorted(seqs), f"the mission index went back: {seqs}"
+    finally:
+        service.stop()
+        sitl.stop()
