@@ -119,20 +119,6 @@ def upload_fence(gcs: GroundStation, rec: Record, items: list[MissionItem], wall
     return False
 
 
-def exclusion_circle(east: float, north: float, radius_m: float) -> MissionItem:
-    lat, lon = survey._at(survey.HOME, east, north)
-    return MissionItem(
-        0,
-        M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
-        M.MAV_FRAME_GLOBAL,
-        (radius_m, 0, 0, 0),
-        lat,
-        lon,
-        0.0,
-        mission_type=FENCE,
-    )
-
-
 def clearance(rec: Record, fence: list[MissionItem], since_row: int = 0) -> TrackClearance:
     world = fence_to_world(fence, survey.HOME, None, 0.0)
     return track_clearance(world, rec.track_enu(since_row))

@@ -18,12 +18,13 @@ import time
 import pytest
 from ardupilot_fixtures import MARGIN_M, SPEEDUP, start_sitl, write_survey
 from ardupilot_fixtures import companion as run_companion
-from inflight_real import Record, ServiceProcess, clearance, exclusion_circle, pump, set_speedup, upload_fence
+from inflight_real import Record, ServiceProcess, clearance, pump, set_speedup, upload_fence
 from pymavlink import mavutil
 
 from companion.files.plans import load_plan
 from companion.sitl.flight import arm
 from companion.sitl.lossy import LossyRelay
+from companion.sitl.survey import exclusion_circle
 
 pytestmark = pytest.mark.sitl
 M = mavutil.mavlink

@@ -14,7 +14,7 @@ import math
 import time
 
 import pytest
-from inflight_real import Record, ServiceProcess, clearance, exclusion_circle, pump, upload_fence
+from inflight_real import Record, ServiceProcess, clearance, pump, upload_fence
 from px4_fixtures import MARGIN_M, PARAMS, TRANSFER_TIMEOUT_S
 from px4_fixtures import companion as run_companion
 from pymavlink import mavutil
@@ -25,6 +25,7 @@ from companion.sitl import px4_survey, survey
 from companion.sitl.flight import arm
 from companion.sitl.px4 import Px4Sitl, missing_reason
 from companion.sitl.px4_flight import mode_name
+from companion.sitl.survey import exclusion_circle
 
 pytestmark = pytest.mark.sitl
 M = mavutil.mavlink

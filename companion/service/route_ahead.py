@@ -19,11 +19,10 @@ from companion.geo.fence_items import FenceZone
 from companion.geo.fence_world import FenceWorld
 from companion.geo.geodesy import GeoPoint
 from companion.geo.track import track_clearance
-from companion.mavlink.command_ids import CMD_DO_JUMP
+from companion.mavlink.command_ids import CMD_DO_JUMP, CMD_RTL
 from companion.mavlink.items import MissionItem
 from companion.planning.mission import leg_ends
 
-CMD_RTL = 20
 SAMPLE_M = 2.0  # spacing of the points the route is checked at
 TOLERANCE_M = 0.5  # the planned route touches its clearance exactly at a detour
 

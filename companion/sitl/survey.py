@@ -73,20 +73,25 @@ def fence_items(home: GeoPoint = HOME) -> list[MissionItem]:
     for shape in (L_SHAPE, QUAD, TRIANGLE):
         polygon(shape, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION)
     for (east, north), radius in CIRCLES:
-        lat, lon = _at(home, east, north)
-        items.append(
-            MissionItem(
-                len(items),
-                M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
-                M.MAV_FRAME_GLOBAL,
-                (radius, 0, 0, 0),
-                lat,
-                lon,
-                0.0,
-                mission_type=FENCE,
-            )
-        )
+        items.append(exclusion_circle(east, north, radius, home, seq=len(items)))
     return items
+
+
+def exclusion_circle(
+    east: float, north: float, radius_m: float, home: GeoPoint = HOME, seq: int = 0
+) -> MissionItem:
+    """An exclusion circle fence item centred `east`, `north` metres from `home`."""
+    lat, lon = _at(home, east, north)
+    return MissionItem(
+        seq,
+        M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
+        M.MAV_FRAME_GLOBAL,
+        (radius_m, 0, 0, 0),
+        lat,
+        lon,
+        0.0,
+        mission_type=FENCE,
+    )
 
 
 def mission_items(profile: SurveyProfile, home: GeoPoint = HOME) -> list[MissionItem]:
