@@ -277,3 +277,55 @@ def _home():
     from companion.sim import DEFAULT_HOME
 
     return DEFAULT_HOME
+
+
+async def _download_with_silent_item(udp_port, *, patience_s: float, alive: bool, unanswered: int):
+    """A hand-driven vehicle with a 3-item fence leaves `unanswered` requests of item 1 unanswered; the
+    client gives up after 2 retries of 0.05 s, then asks on for `patience_s` while `alive`."""
+    from companion.mavlink.items import MissionItem
+
+    vehicle = await Link.connect(f"udpin:127.0.0.1:{udp_port}", system_id=1, component_id=1)
+    client_link = await Link.connect(f"udpout:127.0.0.1:{udp_port}")
+    items = pf.fence(_home())[:3]
+    try:
+        client = MissionClient(
+            client_link,
+            Autopilot(1, 1, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, mavlink.MAV_TYPE_QUADROTOR),
+            TransferConfig(timeout_s=0.05, retries=2, patience_s=patience_s),
+            alive=lambda: alive,
+        )
+        asked = {"item 1": 0}
+
+        async def answer():
+            with vehicle.subscribe("MISSION_REQUEST_LIST", "MISSION_REQUEST_INT", "MISSION_ACK") as sub:
+                while True:
+                    msg = await sub.get(5.0)
+                    if msg.get_type() == "MISSION_REQUEST_LIST":
+                        vehicle.send(vehicle.mav.mission_count_encode(1, 191, 3, MissionType.FENCE))
+                    elif msg.get_type() == "MISSION_REQUEST_INT":
+                        if msg.seq == 1 and asked["item 1"] < unanswered:
+                            asked["item 1"] += 1
+                            continue
+                        item = MissionItem.from_msg(items[msg.seq].to_msg(1, 191))
+                        vehicle.send(item.to_msg(1, 191))
+
+        server = asyncio.create_task(answer())
+        try:
+            return await client.download(MissionType.FENCE), asked["item 1"]
+        finally:
+            server.cancel()
+    finally:
+        await client_link.close()
+        await vehicle.close()
+
+
+async def test_patience_carries_a_download_past_its_retries_while_the_heartbeat_comes(udp_port):
+    got, asked = await _download_with_silent_item(udp_port, patience_s=5.0, alive=True, unanswered=8)
+    assert len(got) == 3 and asked == 8  # 8 requests unanswered, where 3 tries would have failed it
+
+
+@pytest.mark.parametrize(("patience_s", "alive"), [(0.0, True), (5.0, False)], ids=["no-patience", "dead"])
+async def test_without_patience_or_heartbeat_the_retries_end_a_download(udp_port, patience_s, alive):
+    with pytest.raises(MissionError) as err:
+        await _download_with_silent_item(udp_port, patience_s=patience_s, alive=alive, unanswered=8)
+    assert err.value.result is MissionResult.TIMEOUT and "no item 1 of 3 after 3 tries" in str(err.value)

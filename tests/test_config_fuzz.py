@@ -45,6 +45,7 @@ SANE: dict[str, st.SearchStrategy[Any]] = {
     "connection.heartbeat_timeout_s": _f(0.1, 3600),
     "connection.transfer_timeout_s": _f(0.1, 60),
     "connection.transfer_retries": st.integers(0, 20),
+    "connection.transfer_patience_s": _f(0, 600),
     "connection.param_timeout_s": _f(0.1, 60),
     "planning.margin_m": _f(0, 500),
     "planning.method": st.sampled_from(sorted(methods())),

@@ -72,5 +72,5 @@ async def connect(url: str, config: ConnectConfig = ConnectConfig()) -> Connecti
         autopilot,
         Params(link, autopilot, config.params),
         Telemetry(link, autopilot),
-        MissionClient(link, autopilot, config.transfer),
+        MissionClient(link, autopilot, config.transfer, alive=lambda: heartbeat.alive),
     )

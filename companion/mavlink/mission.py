@@ -5,6 +5,12 @@ Follows the MAVLink mission protocol: a timeout per step (1.5 s by default),
 order and as often as they come (MISSION_REQUEST_INT and legacy
 MISSION_REQUEST alike), MISSION_ACK errors mapped to `MissionResult`.
 
+On a lossy link that is still alive, the retries need not be the end: with
+`TransferConfig.patience_s` a step that ran out of retries goes on asking
+while the autopilot's heartbeat still comes (`MissionClient.alive`), for up
+to that long without an answer. The service uses it, so that 20 % loss slows
+a fence download down instead of failing it and reconnecting the link.
+
 Two ArduPilot habits shape it:
 
 - A repeated item is answered with MAV_MISSION_INVALID_SEQUENCE and the
@@ -39,6 +45,7 @@ from __future__ import annotations
 
 import asyncio
 import functools
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from enum import Enum, IntEnum
@@ -113,6 +120,7 @@ class TransferConfig:
 
     timeout_s: float = 1.5
     retries: int = 5
+    patience_s: float = 0.0  # after the retries, ask on this long while the heartbeat comes (0: no)
     verify_lost_ack: bool = True  # download and compare when the final ack never comes
 
 
@@ -125,10 +133,17 @@ class Download:
 class MissionClient:
     """Mission, fence and rally transfers with one autopilot."""
 
-    def __init__(self, link: Link, autopilot: Autopilot, config: TransferConfig = TransferConfig()) -> None:
+    def __init__(
+        self,
+        link: Link,
+        autopilot: Autopilot,
+        config: TransferConfig = TransferConfig(),
+        alive: Callable[[], bool] = lambda: False,
+    ) -> None:
         self.link = link
         self.autopilot = autopilot
         self.config = config
+        self.alive = alive  # the autopilot's heartbeat still comes (`Heartbeat.alive`)
         self._lock = asyncio.Lock()
         self._from_vehicle = from_system(autopilot.system_id, autopilot.component_id)
         self._to_us = addressed_to(link)
@@ -149,6 +164,13 @@ class MissionClient:
             return ok
 
         return self.link.subscribe(*types, predicate=match)
+
+    def _gives_up(self, tries: int, silent_since: float) -> bool:
+        """After a timeout: the retries are spent and, past them, patience too (or the link is dead)."""
+        if tries <= self.config.retries:
+            return False
+        patient = self.config.patience_s > 0 and self.alive()
+        return not (patient and time.monotonic() - silent_since < self.config.patience_s)
 
     @property
     def _target(self) -> tuple[int, int]:
@@ -247,13 +269,13 @@ class MissionClient:
         self, sub, mission_type: MissionType, wanted: tuple[str, ...], resend: Callable[[], None], what: str
     ) -> Message:
         """The next message of a wanted type, resending on timeout; vehicle NACKs raise."""
-        tries = 0
+        tries, since = 0, time.monotonic()
         while True:
             try:
                 msg = await sub.get(self.config.timeout_s)
             except TimeoutError:
                 tries += 1
-                if tries > self.config.retries:
+                if self._gives_up(tries, since):
                     raise MissionError(
                         MissionResult.TIMEOUT, f"{what} after {tries} tries", mission_type
                     ) from None
@@ -298,14 +320,14 @@ class MissionClient:
             last_sent: Message = count_msg
             highest = -1
             requested: set[int] = set()  # the upload is complete only once every item was asked for
-            tries = 0
+            tries, since = 0, time.monotonic()
             saw_invalid_sequence = False
             while True:
                 try:
                     msg = await sub.get(cfg.timeout_s)
                 except TimeoutError:
                     tries += 1
-                    if tries <= cfg.retries:
+                    if tries <= cfg.retries or (len(requested) < n and not self._gives_up(tries, since)):
                         self.link.send(last_sent)
                         continue
                     if len(requested) == n and cfg.verify_lost_ack:
@@ -330,7 +352,7 @@ class MissionClient:
                     self.link.send(last_sent)
                     if seq not in requested:
                         requested.add(seq)
-                        highest, tries = max(highest, seq), 0
+                        highest, tries, since = max(highest, seq), 0, time.monotonic()
                         if progress is not None:
                             progress(seq + 1, n)
                     continue

@@ -55,6 +55,7 @@ class ConnectionConfig:
     heartbeat_timeout_s: float = 10.0
     transfer_timeout_s: float = 1.5  # the mission protocol's per-step timeout
     transfer_retries: int = 5
+    transfer_patience_s: float = 30.0  # then on asking while the heartbeat comes: loss slows a transfer down
     param_timeout_s: float = 1.0
 
 
@@ -303,6 +304,7 @@ RULES: dict[str, Rule] = {
     "connection.heartbeat_timeout_s": SECONDS,
     "connection.transfer_timeout_s": SECONDS,
     "connection.transfer_retries": _range(0, 1000),
+    "connection.transfer_patience_s": _range(0, DAY_S, "s"),
     "connection.param_timeout_s": SECONDS,
     "planning.margin_m": METRES,
     "planning.circle_sagitta_m": _range(0, MAX_M, "m", open_lo=True),

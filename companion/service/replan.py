@@ -78,6 +78,7 @@ PLANE_LEAD_S = (
     4.0  # flight (simulated or real seconds) between the hold's decision and the LOITER taking hold
 )
 DEFAULT_LOITER_RAD_M = 60.0
+COMMAND_RETRIES = 10  # a mode or current-item command is idempotent: on a lossy link, ask until it lands
 
 
 @dataclass(frozen=True)
@@ -220,7 +221,13 @@ async def _mode(conn: Connection, custom_mode: int) -> None:
         )
     else:
         params = (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode)
-    await command_long(conn.link, (ap.system_id, ap.component_id), mavlink.MAV_CMD_DO_SET_MODE, params)
+    await command_long(
+        conn.link,
+        (ap.system_id, ap.component_id),
+        mavlink.MAV_CMD_DO_SET_MODE,
+        params,
+        retries=COMMAND_RETRIES,
+    )
 
 
 async def _set_current(conn: Connection, seq: int, timeout_s: float = 5.0) -> None:
@@ -229,7 +236,11 @@ async def _set_current(conn: Connection, seq: int, timeout_s: float = 5.0) -> No
     ap = conn.autopilot
     try:
         await command_long(
-            conn.link, (ap.system_id, ap.component_id), mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, (seq,)
+            conn.link,
+            (ap.system_id, ap.component_id),
+            mavlink.MAV_CMD_DO_SET_MISSION_CURRENT,
+            (seq,),
+            retries=COMMAND_RETRIES,
         )
     except CommandError as exc:
         if exc.result is not CommandResult.UNSUPPORTED:

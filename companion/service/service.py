@@ -179,7 +179,9 @@ def connect_config(config: ServiceConfig) -> ConnectConfig:
         signing=SigningConfig(key) if key is not None else None,
         heartbeat_timeout_s=c.heartbeat_timeout_s,
         target_system=c.target_system or None,
-        transfer=TransferConfig(timeout_s=c.transfer_timeout_s, retries=c.transfer_retries),
+        transfer=TransferConfig(
+            timeout_s=c.transfer_timeout_s, retries=c.transfer_retries, patience_s=c.transfer_patience_s
+        ),
         params=ParamConfig(timeout_s=c.param_timeout_s),
     )
 
