@@ -112,8 +112,13 @@ LOSS_RUNS = pytest.mark.skipif(
 
 @pytest.mark.parametrize(
     ("vehicle", "loss"),
-    [("copter", 0.0), ("plane", 0.0), pytest.param("copter", 0.2, marks=LOSS_RUNS)],
-    ids=["copter", "plane", "copter-loss20"],
+    [
+        ("copter", 0.0),
+        ("plane", 0.0),
+        pytest.param("copter", 0.2, marks=LOSS_RUNS),
+        pytest.param("plane", 0.2, marks=LOSS_RUNS),
+    ],
+    ids=["copter", "plane", "copter-loss20", "plane-loss20"],
 )
 def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle, loss):
     """A 40 m circle appears on the lane being flown, 350 m or more ahead: the vehicle is held (copter BRAKE,
@@ -144,20 +149,23 @@ def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle
         t_fence = time.monotonic()
         if relay is not None:
             relay.drop = loss
-        done = pump(
-            gcs,
-            rec,
-            lambda: (
-                rec.said("replanned in flight", t_fence)
-                or rec.said("geoplan: IN", t_fence)
-                or rec.said("CANNOT HOLD", t_fence)
-            ),
-            150 if loss else 60,
-        )
+
+        # the service's log is the judge: under loss its STATUSTEXT (sent once) may never reach the GCS
+        def replanned() -> bool:
+            return bool(service.count("replanned in flight from the held position"))
+
+        def failed_held() -> bool:
+            return bool(service.count("in-flight replan failed"))
+
+        def cannot_hold() -> bool:
+            return bool(service.count("a new fence zone lies on the route ahead, but"))
+
+        done = pump(gcs, rec, lambda: replanned() or failed_held() or cannot_hold(), 150 if loss else 60)
         if relay is not None:
             relay.drop = 0.0
+        pump(gcs, rec, lambda: False, 1.0)  # the STATUSTEXT, if it came through
         texts = [x for _, _, x in rec.texts if "geoplan" in x]
-        if loss and done and rec.said("geoplan: IN", t_fence):  # failed under loss: held, never flying on
+        if loss and done and failed_held():  # failed under loss: held, never flying on
             hold = 17 if vehicle == "copter" else 12
             pump(gcs, rec, lambda: False, 3.0)
             print(
@@ -166,9 +174,10 @@ def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle
             print("".join(x for x in service.lines() if "CRITICAL" in x or "ERROR" in x))
             assert rec.modes[-1][1] == hold, rec.modes[-4:]
             return
-        if not (done and rec.said("replanned in flight", t_fence)):
+        if not (done and replanned()):
             print("".join(service.lines()[-40:]))
-        assert done and rec.said("replanned in flight", t_fence), texts
+        assert done and replanned(), texts
+        assert loss or rec.said("replanned in flight", t_fence), f"no STATUSTEXT on a loss-free link: {texts}"
         modes = [t for t, _ in rec.modes if t > t_fence]  # held, then AUTO again
         t_hold, t_resumed = (modes + [math.nan, math.nan])[:2]
         set_speedup(gcs, SPEEDUP[vehicle])

@@ -283,6 +283,12 @@ async def _safe(conn: Connection, hold: Hold, detail: str) -> report.Report:
 Outcome = tuple[str, report.Report, Any]  # (PassStatus value, report, Planned or None)
 
 
+def _passed_on(why: str) -> None:
+    """No in-flight reaction: the service's pass handles the change (and defers it in flight)."""
+    log.info("in-flight replan not applicable: %s; the service's pass decides", why)
+    return None
+
+
 async def react(conn: Connection, service: Any, why: str, plan_vehicle: Callable):
     """The in-flight reaction to a new fence (`Outcome`), or None when the service's pass is to handle it.
 
@@ -293,26 +299,26 @@ async def react(conn: Connection, service: Any, why: str, plan_vehicle: Callable
     if config.inflight.policy != "replan" or "new fence" not in why or "new mission" in why:
         return None
     if None in (mem.new_fence, mem.home, mem.params, mem.ours, mem.source, mem.seen_mission):
-        return None
+        return _passed_on("no plan of the service's to replan from")
     try:
         state = await read_flight_state(conn)
-    except LinkError:
-        return None
+    except LinkError as exc:
+        return _passed_on(f"flight state not read: {exc}")
     if not can_replan(state, conn.autopilot, mem.seq_map):
-        return None
+        return _passed_on(f"not replanned in flight from this state ({state.describe()})")
     if not plans_equal(mem.ours, mem.seen_mission, MissionType.MISSION, conn.autopilot):
-        return None  # the vehicle flies a mission that is not our plan: its items mean nothing to seq_map
+        return _passed_on("the vehicle flies a mission that is not the service's plan")
     world = inflight.world_of(mem.new_fence, mem.home, mem.params, config)
     if world is None:
-        return None  # the pass refuses the fence and says why
+        return _passed_on("the new fence is not valid")  # the pass refuses it and says why
     zone = inflight.inside_zone(state, world, mem.home)
     if zone is not None:  # told at once; nothing uploaded; replanned once landed
         mem.seen_fence, mem.fence_id, mem.deferred = list(mem.new_fence), mem.new_fence_id, why
         return "deferred", inflight.in_zone(zone, state), None
     try:
         limits = vehicle_limits(conn.autopilot, mem.params, config.limits)
-    except LimitsError:
-        return None
+    except LimitsError as exc:
+        return _passed_on(f"no limits: {exc}")
     buffer_m = corner_buffer_m(limits.kind, mem.params, limits.speed_ms)
     added = new_zones(world, inflight.world_of(mem.seen_fence or [], mem.home, mem.params, config))
     here = _enu(state, mem.home)
