@@ -132,6 +132,25 @@ class Telemetry:
     def close(self) -> None:
         self._remove()
 
+    async def stream(self, rates_hz: dict[int, float]) -> list[str]:
+        """Ask for these messages (id -> Hz) on this link with MAV_CMD_SET_MESSAGE_INTERVAL; the
+        autopilot's per-link rates (ArduPilot's SRn_ defaults can leave a companion's port quiet).
+        Returns what was not accepted, for the log: a quiet stream is then requested each time."""
+        ap, refused = self.autopilot, []
+        for msg_id, hz in rates_hz.items():
+            try:
+                await command_long(
+                    self.link,
+                    (ap.system_id, ap.component_id),
+                    mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                    (msg_id, 1e6 / hz),
+                    timeout_s=0.5,
+                    retries=2,
+                )
+            except CommandError as exc:
+                refused.append(f"message {msg_id}: {exc}")
+        return refused
+
     async def _wait(self, msg_type: str, timeout_s: float, fresh: bool) -> Message | None:
         if not fresh and msg_type in self.latest:
             return self.latest[msg_type]

@@ -168,6 +168,11 @@ def from_messages(
     )
 
 
+FLIGHT_STREAMS_HZ = {  # asked for on the service's link (`Telemetry.stream`): what the decision reads
+    mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 4.0,
+    mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: 2.0,
+    mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
+}
 HEARTBEAT_MAX_AGE_S = 1.5  # ArduPilot and PX4 beat at 1 Hz
 EXT_STATE_MAX_AGE_S = 5.0  # older than this: taken as not sent
 STREAM_MAX_AGE_S = 1.0  # position, mission current: a fresh one is waited for

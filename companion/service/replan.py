@@ -253,17 +253,32 @@ async def _set_current(conn: Connection, seq: int, timeout_s: float = 5.0) -> No
     raise LinkError(inflight.Verdict.REFUSE, f"MISSION_CURRENT did not confirm item {seq}")
 
 
+async def _full_state(conn: Connection, reads: int = 3) -> FlightState:
+    """The flight state with its mission item and position, read again (up to `reads` times) while a
+    lossy link leaves either out."""
+    state = await read_flight_state(conn)
+    for _ in range(reads - 1):
+        if not state.armed or (state.mission is not None and state.position is not None):
+            break
+        state = await read_flight_state(conn)
+    return state
+
+
 async def _held(conn: Connection, hold: Hold, timeout_s: float = 15.0) -> FlightState:
-    """The flight state once held: a copter stopped, a plane (circling) at once."""
+    """The flight state once held (with its mission item and position): a copter stopped, a plane
+    (circling) at once."""
     deadline = time.monotonic() + timeout_s
     while True:
         state = await read_flight_state(conn)
         p = state.position
         moving = hold.commands and hold.stops and math.hypot(p.vn_mps, p.ve_mps) >= STOPPED_MPS if p else True
-        if p is not None and not moving:
+        if p is not None and state.mission is not None and not moving:
             return state
         if time.monotonic() > deadline:
-            raise LinkError(inflight.Verdict.REFUSE, f"the vehicle did not stop in {hold.name}")
+            what = (
+                "did not stop" if p is not None and state.mission is not None else "sent no position or item"
+            )
+            raise LinkError(inflight.Verdict.REFUSE, f"the vehicle {what} in {hold.name}")
         await asyncio.sleep(0.2)
 
 
@@ -301,7 +316,7 @@ async def react(conn: Connection, service: Any, why: str, plan_vehicle: Callable
     if None in (mem.new_fence, mem.home, mem.params, mem.ours, mem.source, mem.seen_mission):
         return _passed_on("no plan of the service's to replan from")
     try:
-        state = await read_flight_state(conn)
+        state = await _full_state(conn)
     except LinkError as exc:
         return _passed_on(f"flight state not read: {exc}")
     if not can_replan(state, conn.autopilot, mem.seq_map):

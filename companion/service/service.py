@@ -53,7 +53,7 @@ from companion.planning.limits import LimitsError, VehicleKind, VehicleLimits
 from companion.planning.mission import MissionPlanError, PlannedMission, plan_mission
 from companion.service import inflight, own_uploads, replan, report
 from companion.service.config import ServiceConfig
-from companion.service.flight_state import read_flight_state
+from companion.service.flight_state import FLIGHT_STREAMS_HZ, read_flight_state
 from companion.service.inflight import Verdict
 from companion.service.snapshot import Snapshot, read_vehicle
 from companion.transfer.compare import plans_equal
@@ -479,6 +479,8 @@ class Service:
         return " and ".join(reasons) or None
 
     async def _session(self, conn: Connection, stop: asyncio.Event) -> None:
+        for refused in await conn.telemetry.stream(FLIGHT_STREAMS_HZ):
+            log.info("stream not set, requested when needed: %s", refused)
         if self.memory.seen_fence is None:
             await self.one_pass(conn)
         else:  # reconnected: what changed meanwhile is dealt with as a change seen while watching
