@@ -329,3 +329,73 @@ async def test_without_patience_or_heartbeat_the_retries_end_a_download(udp_port
     with pytest.raises(MissionError) as err:
         await _download_with_silent_item(udp_port, patience_s=patience_s, alive=alive, unanswered=8)
     assert err.value.result is MissionResult.TIMEOUT and "no item 1 of 3 after 3 tries" in str(err.value)
+
+
+async def _upload_to_hand_driven_vehicle(udp_port, *, final_ack: int | None, store_other: bool = False):
+    """A hand-driven vehicle takes a 3-item fence, then ends with `final_ack` (None: the ack is lost) and
+    answers any later item with MAV_MISSION_ERROR, as ArduPilot does once its transfer has ended; a
+    download returns what it stored (`store_other`: not what was sent). Returns (upload result, items
+    sent after the last request)."""
+    from companion.mavlink.items import MissionItem
+
+    vehicle = await Link.connect(f"udpin:127.0.0.1:{udp_port}", system_id=1, component_id=1)
+    client_link = await Link.connect(f"udpout:127.0.0.1:{udp_port}")
+    items = pf.fence(_home())[:3]
+    stored: list[MissionItem] = []
+    late = {"items": 0}
+    try:
+        client = MissionClient(
+            client_link,
+            Autopilot(1, 1, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, mavlink.MAV_TYPE_QUADROTOR),
+            TransferConfig(timeout_s=0.05, retries=2),
+        )
+
+        async def vehicle_side():
+            fence = MissionType.FENCE
+            with vehicle.subscribe(
+                "MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_REQUEST_LIST", "MISSION_REQUEST_INT"
+            ) as sub:
+                await sub.get(2.0)  # the count
+                for seq in range(3):
+                    vehicle.send(vehicle.mav.mission_request_int_encode(1, 191, seq, fence))
+                    stored.append(MissionItem.from_msg(await sub.get(2.0)))
+                if store_other:
+                    stored[1] = items[2].with_seq(1)
+                if final_ack is not None:
+                    vehicle.send(vehicle.mav.mission_ack_encode(1, 191, final_ack, fence))
+                while True:
+                    msg = await sub.get(10.0)
+                    kind = msg.get_type()
+                    if kind == "MISSION_ITEM_INT":
+                        late["items"] += 1
+                        vehicle.send(vehicle.mav.mission_ack_encode(1, 191, mavlink.MAV_MISSION_ERROR, fence))
+                    elif kind == "MISSION_REQUEST_LIST":
+                        vehicle.send(vehicle.mav.mission_count_encode(1, 191, 3, fence))
+                    elif kind == "MISSION_REQUEST_INT":
+                        vehicle.send(stored[msg.seq].to_msg(1, 191))
+
+        server = asyncio.create_task(vehicle_side())
+        try:
+            return await client.upload(items, MissionType.FENCE), late["items"]
+        finally:
+            server.cancel()
+    finally:
+        await client_link.close()
+        await vehicle.close()
+
+
+async def test_a_lost_final_ack_is_waited_for_without_resending_the_last_item(udp_port):
+    result, late = await _upload_to_hand_driven_vehicle(udp_port, final_ack=None)
+    assert result == 0 and late == 0  # read back and equal; nothing sent that ArduPilot would refuse
+
+
+async def test_an_error_ack_after_the_last_item_is_settled_by_the_read_back(udp_port):
+    result, _ = await _upload_to_hand_driven_vehicle(udp_port, final_ack=mavlink.MAV_MISSION_ERROR)
+    assert result == 0
+
+
+async def test_an_error_ack_with_another_plan_stored_fails_the_upload(udp_port):
+    with pytest.raises(MissionError) as err:
+        await _upload_to_hand_driven_vehicle(udp_port, final_ack=mavlink.MAV_MISSION_ERROR, store_other=True)
+    assert err.value.result is MissionResult.TIMEOUT
+    assert "an ERROR ack after the last item and the vehicle holds another plan" in str(err.value)

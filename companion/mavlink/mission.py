@@ -17,7 +17,10 @@ Two ArduPilot habits shape it:
   vehicle carries on, so such an ack during an upload is not the end.
 - The final MISSION_ACK can be lost. Rather than guess, the client then
   downloads the plan and compares it with what it sent: equal is success,
-  anything else is `TIMEOUT`.
+  anything else is `TIMEOUT`. Once every item was requested it never
+  resends the last one: ArduPilot answers an item after its transfer has
+  ended with MAV_MISSION_ERROR (and asks again itself for a lost one); an
+  ERROR ack then is also settled by the read-back.
 
 A transfer is cancellable: cancelling the awaiting task sends
 MISSION_ACK(OPERATION_CANCELLED) to the vehicle and leaves no task behind.
@@ -60,6 +63,9 @@ from companion.mavlink.link import Link, Message, addressed_to, from_system
 from companion.transfer.compare import plans_equal
 
 Progress = Callable[[int, int], None]
+FINAL_ACK_WAIT_S = 3.5  # the least wait for the final ack: a vehicle asks again for a lost last item
+# (ArduPilot each second), while resending that item ourselves would be answered with MAV_MISSION_ERROR
+# by ArduPilot once its transfer has ended
 
 
 class MissionType(IntEnum):
@@ -327,11 +333,14 @@ class MissionClient:
                     msg = await sub.get(cfg.timeout_s)
                 except TimeoutError:
                     tries += 1
-                    if tries <= cfg.retries or (len(requested) < n and not self._gives_up(tries, since)):
+                    if len(requested) == n:  # only the final ack is awaited: never resend (see below)
+                        if tries <= cfg.retries or time.monotonic() - since < FINAL_ACK_WAIT_S:
+                            continue
+                        if cfg.verify_lost_ack:
+                            return await self._verify(plan, mission_type)
+                    elif tries <= cfg.retries or not self._gives_up(tries, since):
                         self.link.send(last_sent)
                         continue
-                    if len(requested) == n and cfg.verify_lost_ack:
-                        return await self._verify(plan, mission_type)
                     echoes = (
                         " (the vehicle answered repeats with INVALID_SEQUENCE)"
                         if saw_invalid_sequence
@@ -365,21 +374,23 @@ class MissionClient:
                 if code == mavlink.MAV_MISSION_INVALID_SEQUENCE:
                     saw_invalid_sequence = True  # ArduPilot's answer to a repeated item: it carries on
                     continue
+                if code == mavlink.MAV_MISSION_ERROR and len(requested) == n and cfg.verify_lost_ack:
+                    # ArduPilot's answer to an item after its transfer ended (a duplicate of the last
+                    # one after a lost final ack) as much as to a failure: the read-back decides
+                    return await self._verify(plan, mission_type, "an ERROR ack after the last item")
                 raise MissionError(result_of_ack(code), "refused by the vehicle", mission_type)
 
-    async def _verify(self, plan: list[MissionItem], mission_type: MissionType) -> int:
-        """After a lost final ack: the upload succeeded iff the vehicle now holds the plan."""
+    async def _verify(
+        self, plan: list[MissionItem], mission_type: MissionType, why: str = "final ack lost"
+    ) -> int:
+        """After a lost (or ambiguous) final ack: the upload succeeded iff the vehicle now holds the plan."""
         try:
             got = await self._download(mission_type, None)
         except MissionError:
-            raise MissionError(
-                MissionResult.TIMEOUT, "final ack lost and read-back failed", mission_type
-            ) from None
+            raise MissionError(MissionResult.TIMEOUT, f"{why} and read-back failed", mission_type) from None
         if plans_equal(plan, got.items, mission_type, self.autopilot):
             return got.opaque_id
-        raise MissionError(
-            MissionResult.TIMEOUT, "final ack lost and the vehicle holds another plan", mission_type
-        )
+        raise MissionError(MissionResult.TIMEOUT, f"{why} and the vehicle holds another plan", mission_type)
 
     # ---- clear ----
 

@@ -6,7 +6,8 @@
   mix of old and new items; `mission_in_place=False` buffers it instead.
   Fence and rally uploads are buffered and replace the store only when complete.
 - A repeated or out-of-order item gets MAV_MISSION_INVALID_SEQUENCE and the
-  transfer carries on; a missing item is re-requested after `rerequest_s`
+  transfer carries on; an item with no upload of its type open gets
+  MAV_MISSION_ERROR (a repeat of the last item after the final ack); a missing item is re-requested after `rerequest_s`
   (ArduPilot: 1 s); a silent transfer is abandoned after `abandon_s` (8 s).
 - Items are requested with legacy MISSION_REQUEST (as ArduPilot does) or
   MISSION_REQUEST_INT; both request kinds are answered on download.
@@ -194,7 +195,10 @@ class MissionServer:
     def _on_item(self, msg: Message, mission_type: int) -> None:
         up = self.upload
         sysid, compid = msg.get_srcSystem(), msg.get_srcComponent()
-        if up is None or up.mission_type != mission_type or msg.seq != up.next_seq:
+        if up is None or up.mission_type != mission_type:  # ArduPilot: no transfer of this type open
+            self._ack(sysid, compid, mavlink.MAV_MISSION_ERROR, mission_type)
+            return
+        if msg.seq != up.next_seq:
             self._ack(sysid, compid, mavlink.MAV_MISSION_INVALID_SEQUENCE, mission_type)
             return
         if (sysid, compid) != (up.sysid, up.compid):
