@@ -175,6 +175,7 @@ def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle
             assert rec.modes[-1][1] == hold, rec.modes[-4:]
             return
         if not (done and replanned()):
+            print(f"vehicle at {here[0]:.0f} E, {here[1]:.0f} N at the fence change")
             print("".join(service.lines()[-40:]))
         assert done and replanned(), texts
         assert loss or rec.said("replanned in flight", t_fence), f"no STATUSTEXT on a loss-free link: {texts}"

@@ -63,7 +63,7 @@ from companion.planning.leg_planner import vehicle_limits
 from companion.planning.limits import LimitsError
 from companion.service import inflight, own_uploads, report
 from companion.service.flight_state import COPTER_AUTO, PLANE_AUTO, FlightState, is_plane, read_flight_state
-from companion.service.route_ahead import clear_of, disk_clear, new_zones, route_ahead
+from companion.service.route_ahead import clear_of, disk_blockers, disk_clear, new_zones, route_ahead
 from companion.service.snapshot import read_plans
 from companion.transfer.compare import plans_equal
 from companion.transfer.vehicle_form import from_vehicle, has_home_item
@@ -349,10 +349,13 @@ async def react(conn: Connection, service: Any, why: str, plan_vehicle: Callable
     hold = hold_for(conn.autopilot, mem.params) if state.auto else as_it_is(state)
     if hold.commands and not hold.stops:
         reach = np.vstack([here, here + _velocity(state) * PLANE_LEAD_S])
-        if not disk_clear(world, reach, hold.loiter_radius_m + buffer_m):
+        if blockers := disk_blockers(world, reach, hold.loiter_radius_m + buffer_m):
+            where = f"at {here[0]:.0f} m E, {here[1]:.0f} m N of home"
             return (
                 "refused",
-                no_hold(f"the {hold.loiter_radius_m:.0f} m loiter circle here is not clear"),
+                no_hold(
+                    f"the {hold.loiter_radius_m:.0f} m loiter circle {where} is not clear: {'; '.join(blockers)}"
+                ),
                 None,
             )
     t0 = time.monotonic()

@@ -80,8 +80,21 @@ def clear_of(world: FenceWorld, points: np.ndarray, clearance_m: float, spacing_
     return all(z.closest_m >= clearance_m - TOLERANCE_M for z in got.zones)
 
 
+def disk_blockers(world: FenceWorld, points: np.ndarray, radius_m: float) -> list[str]:
+    """The zones that the polyline `points` grown by `radius_m` comes within the world's clearance of
+    ("zone 2 (polygon) 31 m from the centre"), none when it keeps it."""
+    if not world.zones:
+        return []
+    spacing_m = min(SAMPLE_M, radius_m or SAMPLE_M)
+    got = track_clearance(world, sampled(np.asarray(points, dtype=float)[:, :2], spacing_m))
+    need = world.clearance_m + radius_m - TOLERANCE_M
+    return [
+        f"zone {z.index} ({z.kind}{', inclusion' if z.inclusion else ''}) {z.closest_m:.0f} m from its centre"
+        for z in got.zones
+        if z.closest_m < need
+    ]
+
+
 def disk_clear(world: FenceWorld, points: np.ndarray, radius_m: float) -> bool:
     """Whether every point of the polyline `points` grown by `radius_m` keeps the world's clearance."""
-    return clear_of(
-        world, points, world.clearance_m + radius_m, spacing_m=min(SAMPLE_M, radius_m or SAMPLE_M)
-    )
+    return not disk_blockers(world, points, radius_m)
