@@ -124,11 +124,25 @@ def clearance(rec: Record, fence: list[MissionItem], since_row: int = 0) -> Trac
     return track_clearance(world, rec.track_enu(since_row))
 
 
-def set_speedup(gcs: GroundStation, factor: float) -> None:
-    """SIM_SPEEDUP at run time: the service reacts in wall time, the vehicle flies in simulated time."""
-    gcs.mav.param_set_send(
-        gcs.target_system, gcs.target_component, b"SIM_SPEEDUP", factor, M.MAV_PARAM_TYPE_REAL32
-    )
+def set_speedup(gcs: GroundStation, factor: float, rec: Record | None = None, wall_s: float = 5.0) -> None:
+    """SIM_SPEEDUP at run time, confirmed by its PARAM_VALUE (other messages go to `rec`): the service
+    reacts in wall time, the vehicle flies in simulated time."""
+    deadline = time.monotonic() + wall_s
+    while time.monotonic() < deadline:
+        gcs.mav.param_set_send(
+            gcs.target_system, gcs.target_component, b"SIM_SPEEDUP", factor, M.MAV_PARAM_TYPE_REAL32
+        )
+        answer = time.monotonic() + 1.0
+        while time.monotonic() < answer:
+            msg = gcs.recv(None, 0.2)
+            if msg is None:
+                continue
+            if msg.get_type() == "PARAM_VALUE" and msg.param_id == "SIM_SPEEDUP":
+                if abs(msg.param_value - factor) < 1e-3:
+                    return
+            elif rec is not None:
+                rec.take(msg, gcs.target_system)
+    raise AssertionError(f"SIM_SPEEDUP {factor:g} not confirmed in {wall_s:g} s")
 
 
 class ServiceProcess:

@@ -12,7 +12,6 @@ SITL binaries (`GEOPLAN_ARDUPILOT_SITL`, default ../shared/ardupilot-sitl).
 from __future__ import annotations
 
 import math
-import os
 import time
 
 import pytest
@@ -103,20 +102,13 @@ def finished(rec: Record, vehicle: str, last_seq: int) -> bool:
     return bool(rec.seqs) and rec.seqs[-1][1] >= last_seq and math.hypot(*rec.east_north) < 150.0
 
 
-LOSS_RUNS = pytest.mark.skipif(
-    not os.environ.get("GEOPLAN_LOSS_TESTS"),
-    reason="set GEOPLAN_LOSS_TESTS=1: under 20 % loss a transfer that fails 6 times reconnects the link, and "
-    "the reaction can come after the vehicle has reached the zone (not yet reliable enough for CI)",
-)
-
-
 @pytest.mark.parametrize(
     ("vehicle", "loss"),
     [
         ("copter", 0.0),
         ("plane", 0.0),
-        pytest.param("copter", 0.2, marks=LOSS_RUNS),
-        pytest.param("plane", 0.2, marks=LOSS_RUNS),
+        ("copter", 0.2),
+        ("plane", 0.2),
     ],
     ids=["copter", "plane", "copter-loss20", "plane-loss20"],
 )
@@ -140,7 +132,7 @@ def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle
         # on the way to the third lane (north 750 m, flown eastward); real time under loss, where every
         # lost request costs a timeout
         reaction_speedup = 1.0 if loss else REACTION_SPEEDUP
-        set_speedup(gcs, reaction_speedup)
+        set_speedup(gcs, reaction_speedup, rec)
         assert pump(gcs, rec, on_lane3, 60), rec.east_north
         here = rec.east_north
         centre = (450.0, 750.0)
@@ -181,7 +173,7 @@ def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle
         assert loss or rec.said("replanned in flight", t_fence), f"no STATUSTEXT on a loss-free link: {texts}"
         modes = [t for t, _ in rec.modes if t > t_fence]  # held, then AUTO again
         t_hold, t_resumed = (modes + [math.nan, math.nan])[:2]
-        set_speedup(gcs, SPEEDUP[vehicle])
+        set_speedup(gcs, SPEEDUP[vehicle], rec)
         flown = pump(
             gcs,
             rec,
@@ -249,7 +241,7 @@ def test_zone_round_the_vehicle_gets_no_upload_and_a_critical_statustext_on_real
     try:
         gcs, rec = sitl.gcs, Record()
         assert pump(gcs, rec, lambda: rec.east_north[1] > 400 and rec.alt_m > 30, 120), rec.east_north
-        set_speedup(gcs, REACTION_SPEEDUP)
+        set_speedup(gcs, REACTION_SPEEDUP, rec)
         uploads = service.count("uploaded and verified")
         here = rec.east_north
         assert upload_fence(gcs, rec, list(plan.fence) + [exclusion_circle(here[0], here[1], 60.0)])

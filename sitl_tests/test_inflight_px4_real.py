@@ -23,6 +23,7 @@ from companion.files.plans import Plan, save_plan
 from companion.service.replan import PX4_AUTO_LOITER
 from companion.sitl import px4_survey, survey
 from companion.sitl.flight import arm
+from companion.sitl.lossy import LossyUdpRelay
 from companion.sitl.px4 import Px4Sitl, missing_reason
 from companion.sitl.px4_flight import mode_name
 from companion.sitl.survey import exclusion_circle
@@ -32,14 +33,18 @@ M = mavutil.mavlink
 SPEED_FACTOR = 5.0
 
 
-def fly_planned_lane(tmp_path, vehicle: str, policy: str):
-    """PX4 started, the lane mission and the survey fence uploaded, planned by the service, armed, started."""
+def fly_planned_lane(
+    tmp_path, vehicle: str, policy: str, relay: bool = False, speed_factor: float = SPEED_FACTOR
+):
+    """PX4 started, the lane mission and the survey fence uploaded, planned by the service, armed, started.
+    With `relay`, the service's onboard link goes through a LossyUdpRelay (its loss off until the test
+    turns it on): returned as `sitl.relay`."""
     reason = missing_reason()
     if reason:
         pytest.skip(reason)
     home = survey.HOME
     sitl = Px4Sitl(
-        vehicle, speed_factor=SPEED_FACTOR, home=(home.lat_deg, home.lon_deg, home.alt_m), params=PARAMS
+        vehicle, speed_factor=speed_factor, home=(home.lat_deg, home.lon_deg, home.alt_m), params=PARAMS
     )
     sitl.start()
     service = None
@@ -50,9 +55,14 @@ def fly_planned_lane(tmp_path, vehicle: str, policy: str):
         for kind in ("fence", "mission"):
             up = run_companion(kind, "upload", "--connect", sitl.onboard_url, str(source), cwd=tmp_path)
             assert up.returncode == 0, up.stdout + up.stderr
+        url = sitl.onboard_url
+        sitl.relay = None
+        if relay:  # on PX4's onboard port, once the uploads above have let it go
+            sitl.relay = LossyUdpRelay(int(url.rsplit(":", 1)[1]), seed=11).start()
+            url = sitl.relay.url
         service = ServiceProcess(
             tmp_path,
-            sitl.onboard_url,
+            url,
             MARGIN_M[vehicle],
             policy,
             f"transfer_timeout_s = {TRANSFER_TIMEOUT_S}\n",
@@ -64,51 +74,82 @@ def fly_planned_lane(tmp_path, vehicle: str, policy: str):
     except BaseException:
         if service is not None:
             service.stop()
-        sitl.stop()
+        stop(sitl)
         raise
     return sitl, service, plan
 
 
-@pytest.mark.parametrize("vehicle", ["quad", "plane"])
-def test_replan_goes_round_a_new_circle_across_the_current_leg_on_real_px4(tmp_path, vehicle):
+def stop(sitl: Px4Sitl) -> None:
+    sitl.stop()
+    if getattr(sitl, "relay", None) is not None:
+        sitl.relay.stop()
+
+
+LOSS_SPEED_FACTOR = 2.0  # under loss the reaction takes seconds of wall time more: less flight per second
+
+
+@pytest.mark.parametrize(
+    ("vehicle", "loss"), [("quad", 0.0), ("plane", 0.0), ("quad", 0.2)], ids=["quad", "plane", "quad-loss20"]
+)
+def test_replan_goes_round_a_new_circle_across_the_current_leg_on_real_px4(tmp_path, vehicle, loss):
     """A 40 m circle appears on the lane being flown, 380 m or more ahead: PX4 is held (AUTO.LOITER),
     replanned from there, resumes in AUTO.MISSION, keeps the margin from every zone, reaches the lane's
-    end and finishes (landed, disarmed)."""
+    end and finishes (landed, disarmed). With 20 % of the service's frames lost each way from the fence
+    change until the outcome: the same, or the vehicle stays held with a CRITICAL."""
     margin = MARGIN_M[vehicle]
-    sitl, service, plan = fly_planned_lane(tmp_path, vehicle, "replan")
+    factor = LOSS_SPEED_FACTOR if loss else SPEED_FACTOR
+    sitl, service, plan = fly_planned_lane(tmp_path, vehicle, "replan", relay=bool(loss), speed_factor=factor)
     try:
         gcs, rec = sitl.gcs, Record()
         assert gcs is not None
         on_lane = lambda: rec.east_north[1] > 700 and rec.east_north[0] > (20 if vehicle == "quad" else 0)  # noqa: E731
-        assert pump(gcs, rec, lambda: on_lane() and rec.alt_m > 20, 180), (rec.east_north, rec.texts[-5:])
+        assert pump(gcs, rec, lambda: on_lane() and rec.alt_m > 20, 180 * SPEED_FACTOR / factor), (
+            rec.east_north,
+            rec.texts[-5:],
+        )
         here = rec.east_north
         centre = (450.0, 750.0)
         fence = list(plan.fence) + [exclusion_circle(*centre, 40.0)]
         assert upload_fence(gcs, rec, fence)
         t_fence = time.monotonic()
-        done = pump(
-            gcs,
-            rec,
-            lambda: (
-                rec.said("replanned in flight", t_fence)
-                or rec.said("geoplan: IN", t_fence)
-                or rec.said("CANNOT HOLD", t_fence)
-            ),
-            60,
-        )
+        if sitl.relay is not None:
+            sitl.relay.drop = loss
+
+        def outcome() -> str | None:  # the service's log: under loss its STATUSTEXT may not reach the GCS
+            for line in service.lines():
+                for key in (  # a failure's line can name the item it was resuming at
+                    "in-flight replan failed",
+                    "a new fence zone lies on the route",
+                    "resuming at item",
+                ):
+                    if key in line:
+                        return line
+            return None
+
+        done = pump(gcs, rec, lambda: outcome() is not None, 150 if loss else 60)
+        if sitl.relay is not None:
+            sitl.relay.drop = 0.0
+        pump(gcs, rec, lambda: False, 1.0)
         texts = [x for _, _, x in rec.texts if "geoplan" in x]
-        assert done and rec.said("replanned in flight", t_fence), texts
-        said = next(x for x in texts if "resuming at item" in x)
-        resume = int(said.rsplit(" ", 1)[1])
+        line = outcome() or ""
+        if loss and "in-flight replan failed" in line:  # failed under loss: held, never flying on
+            print(f"real PX4 {vehicle} replan under {loss:.0%} loss failed, held: {line}")
+            assert rec.modes[-1][1] == PX4_AUTO_LOITER, rec.modes[-4:]
+            return
+        assert done and "resuming at item" in line, (texts, service.lines()[-30:])
+        assert loss or rec.said("replanned in flight", t_fence), f"no STATUSTEXT on a loss-free link: {texts}"
+        resume = int(line.split("resuming at item ", 1)[1].split()[0])
         t_hold = next((t for t, m in rec.modes if t > t_fence and m == PX4_AUTO_LOITER), math.nan)
         t_resumed = next((t for t, s in rec.seqs if t > t_fence and s == resume), math.nan)
-        flown = pump(gcs, rec, lambda: rec.disarmed_after_flight, 300)
+        flown = pump(gcs, rec, lambda: rec.disarmed_after_flight, 300 * SPEED_FACTOR / factor)
         clr = clearance(rec, fence)
         lane_end = min(math.dist(p[:2], (1000.0, 750.0)) for p in rec.track_enu())
+        dropped = sitl.relay.dropped if sitl.relay is not None else 0
         print(
-            f"real PX4 {vehicle} replan: circle at {centre} r 40, the vehicle at ({here[0]:.0f} E, {here[1]:.0f} N); "
+            f"real PX4 {vehicle} replan ({loss:.0%} loss, {dropped} frames dropped): circle at {centre} r 40, the "
+            f"vehicle at ({here[0]:.0f} E, {here[1]:.0f} N); "
             f"fence stored to AUTO.LOITER {t_hold - t_fence:.1f} s, to MISSION_CURRENT on the new item "
-            f"{t_resumed - t_fence:.1f} s wall (x{SPEED_FACTOR:g}); items {[s for _, s in rec.seqs]}; closest "
+            f"{t_resumed - t_fence:.1f} s wall (x{factor:g}); items {[s for _, s in rec.seqs]}; closest "
             f"approach {clr.least_exclusion_m:.1f} m (margin {margin:g}): {clr.describe()}; lane end passed at "
             f"{lane_end:.1f} m; finished {flown}; {texts}; modes {[(round(t - t_fence, 1), mode_name(m)) for t, m in rec.modes]}"
         )
@@ -118,7 +159,7 @@ def test_replan_goes_round_a_new_circle_across_the_current_leg_on_real_px4(tmp_p
         assert flown, "the mission did not finish (landed and disarmed)"
     finally:
         service.stop()
-        sitl.stop()
+        stop(sitl)
 
 
 def test_fence_changes_behind_and_round_the_vehicle_on_real_px4(tmp_path):
@@ -153,4 +194,4 @@ def test_fence_changes_behind_and_round_the_vehicle_on_real_px4(tmp_path):
         assert seqs == sorted(seqs), f"the mission index went back: {seqs}"
     finally:
         service.stop()
-        sitl.stop()
+        stop(sitl)

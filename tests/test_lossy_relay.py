@@ -62,3 +62,47 @@ def test_relay_drops_about_the_asked_share_of_frames_and_passes_the_rest_whole()
     assert all(parser.decode(bytearray(f)) is not None for f in got)
     assert 0.15 < 1 - len(got) / len(sent) < 0.25, len(got)
     assert relay.dropped + relay.passed == len(sent)
+
+
+def test_udp_relay_forwards_both_ways_and_drops_about_the_asked_share():
+    from companion.sitl.lossy import LossyUdpRelay
+
+    vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    vehicle.bind(("127.0.0.1", 0))
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    listen = probe.getsockname()[1]
+    probe.close()
+    relay = LossyUdpRelay(listen, drop=0.2, seed=3).start()
+    companion = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    companion.bind(("127.0.0.1", relay.port))
+    companion.settimeout(1.0)
+    try:
+        sent = frames(1000)
+        for k in range(0, len(sent), 4):  # several frames per datagram, as PX4 packs them
+            vehicle.sendto(b"".join(sent[k : k + 4]), ("127.0.0.1", listen))
+            time.sleep(0.0005)
+        received = bytearray()
+        try:
+            while True:
+                data, relay_addr = companion.recvfrom(65536)
+                received.extend(data)
+        except TimeoutError:
+            pass
+        got, rest = split_frames(received)
+        assert not rest and set(got) <= set(sent)
+        assert 0.15 < relay.dropped / len(sent) < 0.25 and len(got) == relay.passed
+        companion.sendto(sent[0], relay_addr)  # the answer goes back to where the vehicle sends from
+        vehicle.settimeout(1.0)
+        for _ in range(10):
+            try:
+                assert vehicle.recvfrom(65536)[0] == sent[0]
+                break
+            except TimeoutError:
+                companion.sendto(sent[0], relay_addr)  # lost (one in five): ask again
+        else:
+            raise AssertionError("nothing came back through the relay to the vehicle")
+    finally:
+        relay.stop()
+        for s in (vehicle, companion):
+            s.close()

@@ -106,3 +106,77 @@ class LossyRelay:
     def stop(self) -> None:
         self._stop.set()
         self._server.close()
+
+
+@dataclass
+class LossyUdpRelay:
+    """PX4's onboard link through a lossy radio: takes over `listen_port` (where PX4 sends, 14540 + i),
+    forwards to the companion listening on 127.0.0.1:`port` (0: any free one; `url` for it), and sends
+    the companion's answers back to wherever PX4 sends from. Each datagram's frames are lost one by one
+    with probability `drop`, from a seeded generator."""
+
+    listen_port: int
+    drop: float = 0.0
+    seed: int = 1
+    port: int = 0
+    dropped: int = 0
+    passed: int = 0
+    _stop: threading.Event = field(default_factory=threading.Event)
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def start(self) -> LossyUdpRelay:
+        self._rng = random.Random(self.seed)
+        if not self.port:
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+                probe.bind(("127.0.0.1", 0))
+                self.port = probe.getsockname()[1]
+        self._vehicle_side = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._vehicle_side.bind(("127.0.0.1", self.listen_port))
+        self._companion_side = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._companion_side.bind(("127.0.0.1", 0))
+        self._vehicle: tuple[str, int] | None = None
+        for src, forward in (
+            (self._vehicle_side, self._to_companion),
+            (self._companion_side, self._to_vehicle),
+        ):
+            src.settimeout(0.2)
+            threading.Thread(
+                target=self._pump, args=(src, forward), name="lossy udp relay", daemon=True
+            ).start()
+        return self
+
+    @property
+    def url(self) -> str:
+        return f"udpin:127.0.0.1:{self.port}"
+
+    def _to_companion(self, data: bytes, sender: tuple[str, int]) -> None:
+        self._vehicle = sender
+        self._companion_side.sendto(data, ("127.0.0.1", self.port))
+
+    def _to_vehicle(self, data: bytes, sender: tuple[str, int]) -> None:
+        if self._vehicle is not None:
+            self._vehicle_side.sendto(data, self._vehicle)
+
+    def _pump(self, src: socket.socket, forward) -> None:
+        while not self._stop.is_set():
+            try:
+                data, sender = src.recvfrom(65536)
+            except TimeoutError:
+                continue
+            except OSError:
+                return
+            frames, _ = split_frames(bytearray(data))
+            with self._lock:
+                kept = [f for f in frames if self._rng.random() >= self.drop]
+                self.dropped += len(frames) - len(kept)
+                self.passed += len(kept)
+            if kept:
+                try:
+                    forward(b"".join(kept), sender)
+                except OSError:
+                    pass
+
+    def stop(self) -> None:
+        self._stop.set()
+        for s in (self._vehicle_side, self._companion_side):
+            s.close()
