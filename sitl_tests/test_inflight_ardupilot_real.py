@@ -202,10 +202,14 @@ def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle
             relay.stop()
 
 
-def test_fence_change_clear_of_the_route_ahead_keeps_the_current_item_on_real_arducopter(tmp_path):
+AUTO = {"copter": 3, "plane": 10}
+
+
+@pytest.mark.parametrize("vehicle", ["copter", "plane"])
+def test_fence_change_clear_of_the_route_ahead_keeps_the_current_item_on_real_ardupilot(tmp_path, vehicle):
     """A circle on a lane already flown changes the operator's plan but not the route ahead: no hold, no
     upload, MISSION_CURRENT goes on in order, a NOTICE says the mission was kept."""
-    sitl, service, plan = fly_planned_survey(tmp_path, "copter", "replan")
+    sitl, service, plan = fly_planned_survey(tmp_path, vehicle, "replan")
     try:
         gcs, rec = sitl.gcs, Record()
         assert pump(gcs, rec, lambda: rec.east_north[1] > 600 and rec.alt_m > 30, 120), rec.east_north
@@ -218,14 +222,14 @@ def test_fence_change_clear_of_the_route_ahead_keeps_the_current_item_on_real_ar
         texts = [x for t, _, x in rec.texts if "geoplan" in x and t >= t_fence]
         seqs = [s for _, s in rec.seqs]
         print(
-            f"real ArduCopter, fence change behind the vehicle: {texts}; MISSION_CURRENT {seqs}; "
+            f"real Ardu{vehicle.capitalize()}, fence change behind the vehicle: {texts}; MISSION_CURRENT {seqs}; "
             f"STATUSTEXT {rec.said('geoplan', t_fence) - t_fence:.1f} s after the fence was stored"
         )
         assert said and any("new fence clear of route: mission kept" in x for x in texts), (
             texts + service.lines()[-6:]
         )
         assert service.count("uploaded and verified") == uploads, "uploaded in flight"
-        assert all(m == 3 for _, m in rec.modes[modes_before:]), (
+        assert all(m == AUTO[vehicle] for _, m in rec.modes[modes_before:]), (
             f"the mode changed: {rec.modes[modes_before:]}"
         )
         assert seqs == sorted(seqs), f"the mission index went back: {seqs}"
@@ -234,24 +238,30 @@ def test_fence_change_clear_of_the_route_ahead_keeps_the_current_item_on_real_ar
         sitl.stop()
 
 
-def test_zone_round_the_vehicle_gets_no_upload_and_a_critical_statustext_on_real_arducopter(tmp_path):
-    """A 60 m circle appears round the flying copter: nothing is uploaded, the mission index goes on, the
-    ground station gets a CRITICAL STATUSTEXT naming the zone (ArduPilot's own fence action stays in charge)."""
-    sitl, service, plan = fly_planned_survey(tmp_path, "copter", "replan")
+@pytest.mark.parametrize(
+    ("vehicle", "radius_m"), [("copter", 60.0), ("plane", 120.0)], ids=["copter", "plane"]
+)
+def test_zone_round_the_vehicle_gets_no_upload_and_a_critical_statustext_on_real_ardupilot(
+    tmp_path, vehicle, radius_m
+):
+    """A circle appears round the flying vehicle (60 m round a copter, 120 m round a plane): nothing is
+    uploaded, the mission index goes on, the ground station gets a CRITICAL STATUSTEXT naming the zone
+    (ArduPilot's own fence action stays in charge)."""
+    sitl, service, plan = fly_planned_survey(tmp_path, vehicle, "replan")
     try:
         gcs, rec = sitl.gcs, Record()
         assert pump(gcs, rec, lambda: rec.east_north[1] > 400 and rec.alt_m > 30, 120), rec.east_north
         set_speedup(gcs, REACTION_SPEEDUP, rec)
         uploads = service.count("uploaded and verified")
         here = rec.east_north
-        assert upload_fence(gcs, rec, list(plan.fence) + [exclusion_circle(here[0], here[1], 60.0)])
+        assert upload_fence(gcs, rec, list(plan.fence) + [exclusion_circle(here[0], here[1], radius_m)])
         t_fence = time.monotonic()
         said = pump(gcs, rec, lambda: rec.said("geoplan", t_fence) is not None, 20)
         pump(gcs, rec, lambda: False, 2.0)
         texts = [(sev, x) for t, sev, x in rec.texts if "geoplan" in x and t >= t_fence]
         seqs = [s for _, s in rec.seqs]
         print(
-            f"real ArduCopter, zone round the vehicle at ({here[0]:.0f} E, {here[1]:.0f} N): {texts}; "
+            f"real Ardu{vehicle.capitalize()}, zone round the vehicle at ({here[0]:.0f} E, {here[1]:.0f} N): {texts}; "
             f"STATUSTEXT {rec.said('geoplan', t_fence) - t_fence:.1f} s after the fence was stored"
         )
         assert said and texts[0][0] == M.MAV_SEVERITY_CRITICAL and "VEHICLE" in texts[0][1], texts
