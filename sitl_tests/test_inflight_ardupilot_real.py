@@ -270,3 +270,44 @@ def test_zone_round_the_vehicle_gets_no_upload_and_a_critical_statustext_on_real
     finally:
         service.stop()
         sitl.stop()
+
+
+def test_armed_in_loiter_is_replanned_without_a_mode_change_on_real_arducopter(tmp_path):
+    """The pilot has switched the copter to LOITER on the lane when a circle appears ahead: the mission is
+    replanned from where it is, the mode stays LOITER, the current item is set to the waypoint there; back
+    in AUTO it flies round the circle, keeps the margin and finishes."""
+    sitl, service, plan = fly_planned_survey(tmp_path, "copter", "replan")
+    try:
+        gcs, rec = sitl.gcs, Record()
+        assert pump(gcs, rec, lambda: rec.east_north[1] > 600 and rec.alt_m > 30, 120), rec.east_north
+        set_speedup(gcs, REACTION_SPEEDUP, rec)
+        assert pump(gcs, rec, lambda: rec.east_north[1] > 740 and rec.east_north[0] > 20, 60), rec.east_north
+        gcs.set_mode("LOITER")
+        assert pump(gcs, rec, lambda: bool(rec.modes) and rec.modes[-1][1] == 5, 10), rec.modes[-3:]
+        fence = list(plan.fence) + [exclusion_circle(450.0, 750.0, 40.0)]
+        assert upload_fence(gcs, rec, fence)
+        t_fence = time.monotonic()
+        done = pump(gcs, rec, lambda: bool(service.count("replanned in flight from the held position")), 60)
+        pump(gcs, rec, lambda: False, 1.0)
+        modes_after = [m for t, m in rec.modes if t > t_fence]
+        line = next(x for x in service.lines() if "replanned in flight from the held position" in x)
+        resume = int(line.split("resuming at item ", 1)[1].split()[0])
+        current = rec.seqs[-1][1]
+        t_said = (rec.said("replanned in flight", t_fence) or math.nan) - t_fence
+        assert done and not modes_after, f"the mode changed: {modes_after}"
+        assert current == resume, f"MISSION_CURRENT {current}, the service set {resume}"
+        gcs.set_mode("AUTO")
+        set_speedup(gcs, SPEEDUP["copter"], rec)
+        flown = pump(gcs, rec, lambda: rec.disarmed_after_flight, 300)
+        clr = clearance(rec, fence)
+        lane_end = min(math.dist(p[:2], (1000.0, 750.0)) for p in rec.track_enu())
+        print(
+            f"real ArduCopter in LOITER: replanned {t_said:.1f} s after the fence was stored (x{REACTION_SPEEDUP:g}),"
+            f" mode kept, MISSION_CURRENT {current}; closest approach {clr.least_exclusion_m:.1f} m "
+            f"(margin {MARGIN_M['copter']:g}); lane end passed at {lane_end:.1f} m; finished {flown}"
+        )
+        assert clr.least_exclusion_m >= MARGIN_M["copter"] - 1.0, clr.describe()
+        assert lane_end < 30.0 and flown
+    finally:
+        service.stop()
+        sitl.stop()
