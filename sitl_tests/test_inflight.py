@@ -363,3 +363,55 @@ async def test_replan_of_an_armed_copter_not_in_auto_keeps_its_mode_and_sets_the
     )
     assert not any(circle.contains(p) for p in pts)
     assert min(circle.exterior.distance(p) for p in pts) >= 5.0 - 1.0
+
+
+def circle_at(home, east_m: float, north_m: float, radius_m: float) -> MissionItem:
+    lat, lon, _ = enu_to_geodetic(east_m, north_m, 0.0, home)
+    return MissionItem(
+        0, 5004, frame=0, params=(radius_m, 0, 0, 0), lat_deg=float(lat), lon_deg=float(lon), mission_type=1
+    )
+
+
+@pytest.mark.parametrize("loss", [0.0, 0.2], ids=["no-loss", "loss20"])
+@pytest.mark.parametrize("flight", ["replan"], indirect=True)
+async def test_fence_change_clear_of_the_route_ahead_keeps_the_mission_and_the_current_item(
+    flight: Flight, loss: float
+):
+    """A circle beside the climb-out already flown (with 20 % of the messages lost each way, or none): no
+    hold, no upload, AUTO throughout, the current item goes on in order, a NOTICE says the mission was kept."""
+    f, plan = flight, demo_plan()
+    sim, service = f.sim, f.service
+    sim.flight.time_scale = 10.0
+    await wait_for(lambda: abs(sim.state.north_m - 200.0) < 5.0 and 450.0 < sim.state.east_m < 560.0, 90)
+    sim.flight.time_scale = 1.0
+    seq0 = sim.current_seq
+    _, before, _ = await change_fence_in_flight(f, circle_at(plan.home, 130.0, 40.0, 15.0))
+    sim.faults.drop_in = sim.faults.drop_out = loss
+    await wait_for(lambda: len(service.passes) >= 2, 60)
+    sim.faults.clear()
+    kept = service.passes[1]
+    print(f"fence change clear of the route ({loss:.0%} loss): {kept.report.log}")
+    assert kept.status is PassStatus.DEFERRED and "new fence clear of route: mission kept" in kept.report.text
+    assert kept.report.severity == report.NOTICE
+    assert sim.mission == before and sim.flight.in_auto and sim.flight.custom_mode == 3
+    assert sim.current_seq >= seq0
+
+
+@pytest.mark.parametrize("flight", ["replan"], indirect=True)
+async def test_zone_round_the_vehicle_under_loss_gets_no_upload_and_a_critical(flight: Flight):
+    """A 60 m circle round the copter in AUTO, 20 % of the messages lost each way: nothing uploaded, no
+    hold, a CRITICAL naming the zone."""
+    f, plan = flight, demo_plan()
+    sim, service = f.sim, f.service
+    sim.flight.time_scale = 10.0
+    await wait_for(lambda: abs(sim.state.north_m - 200.0) < 5.0 and 450.0 < sim.state.east_m < 560.0, 90)
+    sim.flight.time_scale = 1.0
+    here = (sim.state.east_m, sim.state.north_m)
+    _, before, _ = await change_fence_in_flight(f, circle_at(plan.home, here[0] + 10.0, here[1], 60.0))
+    sim.faults.drop_in = sim.faults.drop_out = 0.2
+    await wait_for(lambda: len(service.passes) >= 2, 60)
+    sim.faults.clear()
+    held = service.passes[1]
+    print(f"zone round the vehicle (20 % loss): {held.report.log}")
+    assert held.report.severity == report.CRITICAL and "circle" in held.report.text.lower(), held.report.log
+    assert sim.mission == before and sim.flight.in_auto
