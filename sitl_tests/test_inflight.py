@@ -399,7 +399,7 @@ async def test_fence_change_clear_of_the_route_ahead_keeps_the_mission_and_the_c
 
 @pytest.mark.parametrize("flight", ["replan"], indirect=True)
 async def test_zone_round_the_vehicle_under_loss_gets_no_upload_and_a_critical(flight: Flight):
-    """A 60 m circle round the copter in AUTO, 20 % of the messages lost each way: nothing uploaded, no
+    """A 150 m circle round the copter in AUTO, 20 % of the messages lost each way: nothing uploaded, no
     hold, a CRITICAL naming the zone."""
     f, plan = flight, demo_plan()
     sim, service = f.sim, f.service
@@ -407,7 +407,8 @@ async def test_zone_round_the_vehicle_under_loss_gets_no_upload_and_a_critical(f
     await wait_for(lambda: abs(sim.state.north_m - 200.0) < 5.0 and 450.0 < sim.state.east_m < 560.0, 90)
     sim.flight.time_scale = 1.0
     here = (sim.state.east_m, sim.state.north_m)
-    _, before, _ = await change_fence_in_flight(f, circle_at(plan.home, here[0] + 10.0, here[1], 60.0))
+    # 150 m round a point 60 m ahead: the copter (10 m/s) stays inside while the ground station uploads
+    _, before, _ = await change_fence_in_flight(f, circle_at(plan.home, here[0] + 60.0, here[1], 150.0))
     sim.faults.drop_in = sim.faults.drop_out = 0.2
     await wait_for(lambda: len(service.passes) >= 2, 60)
     sim.faults.clear()
