@@ -79,6 +79,8 @@ PLANE_LEAD_S = (
 )
 DEFAULT_LOITER_RAD_M = 60.0
 COMMAND_RETRIES = 10  # a mode or current-item command is idempotent: on a lossy link, ask until it lands
+# each after the link's transfer step timeout (`connection.transfer_timeout_s`): a lost LOITER costs a
+# plane that much flight beyond PLANE_LEAD_S
 
 
 @dataclass(frozen=True)
@@ -226,6 +228,7 @@ async def _mode(conn: Connection, custom_mode: int) -> None:
         (ap.system_id, ap.component_id),
         mavlink.MAV_CMD_DO_SET_MODE,
         params,
+        timeout_s=conn.mission.config.timeout_s,
         retries=COMMAND_RETRIES,
     )
 
@@ -240,6 +243,7 @@ async def _set_current(conn: Connection, seq: int, timeout_s: float = 5.0) -> No
             (ap.system_id, ap.component_id),
             mavlink.MAV_CMD_DO_SET_MISSION_CURRENT,
             (seq,),
+            timeout_s=conn.mission.config.timeout_s,
             retries=COMMAND_RETRIES,
         )
     except CommandError as exc:
