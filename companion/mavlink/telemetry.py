@@ -135,7 +135,8 @@ class Telemetry:
     async def stream(self, rates_hz: dict[int, float]) -> list[str]:
         """Ask for these messages (id -> Hz) on this link with MAV_CMD_SET_MESSAGE_INTERVAL; the
         autopilot's per-link rates (ArduPilot's SRn_ defaults can leave a companion's port quiet).
-        Returns what was not accepted, for the log: a quiet stream is then requested each time."""
+        Returns the messages whose rate was not accepted ("MISSION_CURRENT (FAILED)"), for the log: such a
+        message is then requested each time it is needed."""
         ap, refused = self.autopilot, []
         for msg_id, hz in rates_hz.items():
             try:
@@ -148,7 +149,8 @@ class Telemetry:
                     retries=2,
                 )
             except CommandError as exc:
-                refused.append(f"message {msg_id}: {exc}")
+                name = getattr(mavlink.mavlink_map.get(msg_id), "msgname", f"message {msg_id}")
+                refused.append(f"{name} ({exc.result.name})")
         return refused
 
     async def _wait(self, msg_type: str, timeout_s: float, fresh: bool) -> Message | None:

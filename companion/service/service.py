@@ -480,7 +480,7 @@ class Service:
 
     async def _session(self, conn: Connection, stop: asyncio.Event) -> None:
         for refused in await conn.telemetry.stream(FLIGHT_STREAMS_HZ):
-            log.info("stream not set, requested when needed: %s", refused)
+            log.info("%s: the autopilot keeps its own rate; geoplan requests it when needed", refused)
         if self.memory.seen_fence is None:
             await self.one_pass(conn)
         else:  # reconnected: what changed meanwhile is dealt with as a change seen while watching
