@@ -9,6 +9,7 @@ with its wall time, so a test can give the reaction time of the service.
 
 from __future__ import annotations
 
+import math
 import queue
 import signal
 import subprocess
@@ -122,6 +123,11 @@ def upload_fence(gcs: GroundStation, rec: Record, items: list[MissionItem], wall
 def clearance(rec: Record, fence: list[MissionItem], since_row: int = 0) -> TrackClearance:
     world = fence_to_world(fence, survey.HOME, None, 0.0)
     return track_clearance(world, rec.track_enu(since_row))
+
+
+def lane_end_m(rec: Record, end: tuple[float, float] = (1000.0, 750.0)) -> float:
+    """How close the track came to the lane's end (east, north from home): whether the vehicle got there."""
+    return min(math.dist(p[:2], end) for p in rec.track_enu())
 
 
 def set_speedup(gcs: GroundStation, factor: float, rec: Record | None = None, wall_s: float = 5.0) -> None:

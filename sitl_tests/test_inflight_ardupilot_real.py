@@ -17,7 +17,7 @@ import time
 import pytest
 from ardupilot_fixtures import MARGIN_M, SPEEDUP, start_sitl, write_survey
 from ardupilot_fixtures import companion as run_companion
-from inflight_real import Record, ServiceProcess, clearance, pump, set_speedup, upload_fence
+from inflight_real import Record, ServiceProcess, clearance, lane_end_m, pump, set_speedup, upload_fence
 from pymavlink import mavutil
 
 from companion.files.plans import load_plan
@@ -181,7 +181,7 @@ def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle
             300,
         )
         clr = clearance(rec, fence)
-        lane_end = min(math.dist(p[:2], (1000.0, 750.0)) for p in rec.track_enu())
+        lane_end = lane_end_m(rec)
         print(
             f"real Ardu{vehicle.capitalize()} replan ({loss:.0%} loss, {relay.dropped if relay else 0} frames "
             f"dropped): circle at {centre} r 40, the vehicle at ({here[0]:.0f} E, "
@@ -300,7 +300,7 @@ def test_armed_in_loiter_is_replanned_without_a_mode_change_on_real_arducopter(t
         set_speedup(gcs, SPEEDUP["copter"], rec)
         flown = pump(gcs, rec, lambda: rec.disarmed_after_flight, 300)
         clr = clearance(rec, fence)
-        lane_end = min(math.dist(p[:2], (1000.0, 750.0)) for p in rec.track_enu())
+        lane_end = lane_end_m(rec)
         print(
             f"real ArduCopter in LOITER: replanned {t_said:.1f} s after the fence was stored (x{REACTION_SPEEDUP:g}),"
             f" mode kept, MISSION_CURRENT {current}; closest approach {clr.least_exclusion_m:.1f} m "

@@ -14,7 +14,7 @@ import math
 import time
 
 import pytest
-from inflight_real import Record, ServiceProcess, clearance, pump, upload_fence
+from inflight_real import Record, ServiceProcess, clearance, lane_end_m, pump, upload_fence
 from px4_fixtures import MARGIN_M, PARAMS, TRANSFER_TIMEOUT_S
 from px4_fixtures import companion as run_companion
 from pymavlink import mavutil
@@ -143,7 +143,7 @@ def test_replan_goes_round_a_new_circle_across_the_current_leg_on_real_px4(tmp_p
         t_resumed = next((t for t, s in rec.seqs if t > t_fence and s == resume), math.nan)
         flown = pump(gcs, rec, lambda: rec.disarmed_after_flight, 300 * SPEED_FACTOR / factor)
         clr = clearance(rec, fence)
-        lane_end = min(math.dist(p[:2], (1000.0, 750.0)) for p in rec.track_enu())
+        lane_end = lane_end_m(rec)
         dropped = sitl.relay.dropped if sitl.relay is not None else 0
         print(
             f"real PX4 {vehicle} replan ({loss:.0%} loss, {dropped} frames dropped): circle at {centre} r 40, the "

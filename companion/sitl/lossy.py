@@ -44,21 +44,37 @@ def split_frames(buf: bytearray) -> tuple[list[bytes], bytearray]:
     return frames, buf[i:]
 
 
-@dataclass
-class LossyRelay:
-    """Listens on 127.0.0.1:`port` (0: any free one) for one client and relays it to `upstream` (host, port)."""
+@dataclass(kw_only=True)
+class FrameLoss:
+    """What both relays share: the loss rate (changeable while running), the seeded draw, the counts."""
 
-    upstream: tuple[str, int]
     drop: float = 0.0
     seed: int = 1
-    port: int = 0
+    port: int = 0  # where the companion connects (TCP) or is sent to (UDP); 0: any free one
     dropped: int = 0
     passed: int = 0
     _stop: threading.Event = field(default_factory=threading.Event)
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
-    def start(self) -> LossyRelay:
+    def __post_init__(self) -> None:
         self._rng = random.Random(self.seed)
+
+    def _kept(self, frames: list[bytes]) -> list[bytes]:
+        """The frames that get through, each lost with probability `drop`."""
+        with self._lock:
+            kept = [f for f in frames if self._rng.random() >= self.drop]
+            self.dropped += len(frames) - len(kept)
+            self.passed += len(kept)
+        return kept
+
+
+@dataclass
+class LossyRelay(FrameLoss):
+    """Listens on 127.0.0.1:`port` (0: any free one) for one client and relays it to `upstream` (host, port)."""
+
+    upstream: tuple[str, int]
+
+    def start(self) -> LossyRelay:
         self._server = socket.create_server(("127.0.0.1", self.port))
         self.port = self._server.getsockname()[1]
         threading.Thread(target=self._accept, name="lossy relay", daemon=True).start()
@@ -86,13 +102,8 @@ class LossyRelay:
                 if not data:
                     break
                 frames, pending = split_frames(pending + data)
-                for frame in frames:
-                    with self._lock:
-                        lose = self._rng.random() < self.drop
-                        self.dropped += lose
-                        self.passed += not lose
-                    if not lose:
-                        dst.sendall(frame)
+                for frame in self._kept(frames):
+                    dst.sendall(frame)
         except OSError:
             pass
         finally:
@@ -109,23 +120,15 @@ class LossyRelay:
 
 
 @dataclass
-class LossyUdpRelay:
+class LossyUdpRelay(FrameLoss):
     """PX4's onboard link through a lossy radio: takes over `listen_port` (where PX4 sends, 14540 + i),
     forwards to the companion listening on 127.0.0.1:`port` (0: any free one; `url` for it), and sends
     the companion's answers back to wherever PX4 sends from. Each datagram's frames are lost one by one
     with probability `drop`, from a seeded generator."""
 
     listen_port: int
-    drop: float = 0.0
-    seed: int = 1
-    port: int = 0
-    dropped: int = 0
-    passed: int = 0
-    _stop: threading.Event = field(default_factory=threading.Event)
-    _lock: threading.Lock = field(default_factory=threading.Lock)
 
     def start(self) -> LossyUdpRelay:
-        self._rng = random.Random(self.seed)
         if not self.port:
             with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
                 probe.bind(("127.0.0.1", 0))
@@ -166,11 +169,7 @@ class LossyUdpRelay:
             except OSError:
                 return
             frames, _ = split_frames(bytearray(data))
-            with self._lock:
-                kept = [f for f in frames if self._rng.random() >= self.drop]
-                self.dropped += len(frames) - len(kept)
-                self.passed += len(kept)
-            if kept:
+            if kept := self._kept(frames):
                 try:
                     forward(b"".join(kept), sender)
                 except OSError:
