@@ -68,10 +68,9 @@ def _not_found(scene: Scene, world: CollisionWorld, found, t0: float, time_limit
         return PlanResult.failure(
             Status.TIMEOUT, found.reason, "subgoal", time.perf_counter() - t0, stats=stats
         )
-    why = "shapely is not installed" if scene.dim == 2 else "no complete method for this 3D scene"
-    return PlanResult.failure(
+    return PlanResult.failure(  # a 2D scene without shapely (every 3D scene has the grid of planner.complete.grid3d)
         Status.UNREACHABLE,
-        f"{found.reason} (the sub-goal search is not complete and {why}: not a proof)",
+        f"{found.reason} (the sub-goal search is not complete and shapely is not installed: not a proof)",
         "subgoal",
         time.perf_counter() - t0,
         stats=stats,

@@ -80,11 +80,17 @@ def test_full_height_walls_reduce_to_the_ground_track():
     assert closed.status is Status.UNREACHABLE and "different connected components" in closed.reason
 
 
-def test_a_budget_without_a_complete_method_is_a_timeout():
+def test_a_budget_without_a_complete_method_is_a_timeout(monkeypatch):
+    monkeypatch.setattr("planner.complete.fallback.available", lambda: False)  # a 2D scene without shapely
+    result = plan(_ring2d(gap=True), max_expansions=3)
+    assert result.status is Status.TIMEOUT and "budget" in result.reason
+
+
+def test_a_3d_scene_off_the_ground_track_falls_back_to_the_grid():
     data = _ring3d(gap=True).to_dict()
     data["obstacles"].append({"type": "sphere", "center": [2, 2, 2], "radius": 0.5})
     result = plan(Scene.from_dict(data), max_expansions=3)
-    assert result.status is Status.TIMEOUT and "budget" in result.reason
+    assert result.ok and result.extra.get("complete_fallback")
 
 
 def test_start_equal_to_goal_is_a_zero_length_path():

@@ -4,8 +4,9 @@ A 3D scene whose every obstacle is a box, prism or cylinder covering the
 bounds' heights is its ground track: every path avoids the footprints, and
 the shortest 3D path is the shortest 2D path round the footprints with the
 height changing in proportion to the ground distance (Minkowski's
-inequality, as in `planner.subgoal.walls`). Other 3D scenes have no complete
-method yet: `complete_fallback` returns None for them.
+inequality, as in `planner.subgoal.walls`). Every other 3D scene (and every
+3D scene when shapely is missing) goes to the resolution-complete grid of
+`planner.complete.grid3d`.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import math
 import numpy as np
 
 from planner.complete.free2d import Fallback, available, plan_free2d, shortest_free2d
+from planner.complete.grid3d import plan_grid3d
 from planner.shapes import Box, Circle, Cylinder, Polygon, Prism
 
 
@@ -43,15 +45,15 @@ def _lift(path2d: np.ndarray, z0: float, z1: float) -> np.ndarray:
 
 
 def complete_fallback(scene, margin: float, deadline: float = math.inf) -> Fallback | None:
-    """`plan_free2d` on the scene (or its ground track); None when no complete method applies."""
-    if not available():
-        return None
+    """`plan_free2d` on the scene (or its ground track), else `plan_grid3d`; None for a 2D scene without shapely."""
     if scene.dim == 2:
+        if not available():
+            return None
         obstacles = list(scene.obstacles)
     else:
-        track = ground_track(scene)
+        track = ground_track(scene) if available() else None
         if track is None:
-            return None
+            return plan_grid3d(scene, margin, deadline)
         obstacles = track
     c = scene.vehicle.clearance
     found = plan_free2d(

@@ -60,6 +60,7 @@ class Fallback:
     proved: bool = False  # the reason is a proof of enclosure
     timeout: bool = False  # the deadline came first
     sides: int = SIDES
+    cells: int = 0  # the cells of the 3D grid that decided (planner.complete.grid3d)
 
 
 def available() -> bool:
