@@ -23,6 +23,7 @@ from planner.refine.tighten import tighten_path
 from planner.result import PlanResult, PlanStats, Status
 from planner.scene import Scene
 from planner.subgoal import rules as subgoal_rules
+from planner.subgoal.greedy import paper_walk
 from planner.subgoal.search import subgoal_search
 from planner.subgoal.walls import WallBound, wall_bound
 
@@ -253,61 +254,31 @@ def _shorten(world: CollisionWorld, raw: np.ndarray, keys: list, margin: float) 
 
 
 def plan_paper(scene: Scene, max_steps: int = 2000) -> PlanResult:
-    """The paper's greedy walk: nearest blocking obstacle, its rule's sub-goal, repeat (Sec. 2.1)."""
+    """The paper's greedy walk: nearest blocking obstacle, its rule's sub-goal, repeat (Sec. 2.1).
+
+    Obstacles that overlap where the walk meets them are walked round as
+    their hull (`planner.subgoal.greedy`); the path is certified against the
+    scene's own obstacles.
+    """
     t0 = time.perf_counter()
     world = CollisionWorld.from_scene(scene)
     failed = _start_goal_failure(scene, world, "paper", t0) or _same_point(scene, world, "paper", t0)
     if failed:
         return failed
-    margin = margin_for(scene)
-    path = [scene.start_point]
-    visited: set[tuple] = {tuple(np.round(scene.start_point, 7))}
-    steps = 0
-    out_of_steps = f"no path after {max_steps} greedy steps"
 
-    def fail(reason: str) -> PlanResult:
+    def make_world(obstacles) -> CollisionWorld:
+        return CollisionWorld(obstacles, scene.vehicle.clearance, scene.dim, scene.bounds)
+
+    walk = paper_walk(world, scene.start_point, scene.goal_point, margin_for(scene), max_steps, make_world)
+    if walk.reason is not None:
         return PlanResult.failure(
-            Status.TIMEOUT if reason == out_of_steps else Status.UNREACHABLE,
-            reason,
+            Status.TIMEOUT if walk.timeout else Status.UNREACHABLE,
+            walk.reason,
             "paper",
             time.perf_counter() - t0,
-            stats=PlanStats(world.checks, steps),
-            subgoals=tuple(tuple(map(float, p)) for p in path[1:]),
+            stats=PlanStats(world.checks, walk.steps),
+            subgoals=tuple(tuple(map(float, p)) for p in walk.path[1:]),
         )
-
-    def walk(target: np.ndarray, depth: int) -> str | None:
-        """Walk greedily from path[-1] to target; a reason string on failure."""
-        nonlocal steps
-        while True:
-            steps += 1
-            if steps > max_steps:
-                return out_of_steps
-            cur = path[-1]
-            hit = world.first_hit(cur, target)
-            if hit is None:
-                if not world.in_bounds(target):
-                    return "a sub-goal lies outside the bounds"
-                path.append(target)
-                return None
-            obstacle = world.obstacles[hit.index]
-            sub = subgoal_rules.paper_subgoal(
-                obstacle, cur, target, hit.point, margin, in_bounds=world.in_bounds
-            )
-            if sub is None:
-                return f"no paper sub-goal for obstacle {hit.index} ({type(obstacle).__name__})"
-            for q in np.atleast_2d(sub):
-                key = tuple(np.round(q, 7))
-                if key in visited:
-                    return f"the greedy walk returns to a sub-goal at obstacle {hit.index}: it loops"
-                visited.add(key)
-                if depth > 20:
-                    return "sub-goals nest too deep"
-                reason = walk(np.asarray(q, float), depth + 1)
-                if reason:
-                    return reason
-
-    reason = walk(scene.goal_point, 0)
-    if reason:
-        return fail(reason)
-    arr = np.array(path)
-    return _finish(scene, world, arr, "paper", t0, steps, subgoals=arr[1:-1])
+    arr = np.array(walk.path)
+    done = _finish(scene, world, arr, "paper", t0, walk.steps, subgoals=arr[1:-1])
+    return replace(done, extra={**done.extra, "merged": walk.merged}) if walk.merged else done

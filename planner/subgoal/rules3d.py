@@ -163,7 +163,7 @@ def _faces(poly: Array, zlo: float, zhi: float):
 def first_face(normals: Array, offsets: Array, s: Array, f: Array) -> tuple[int, float] | None:
     """The face S->F enters first and its parameter (Eq. 3-7, clipped as Cyrus-Beck)."""
     d = f - s
-    t_in, t_out, face, best_den = 0.0, 1.0, -1, math.inf
+    t_in, t_out, face, best_den = -math.inf, 1.0, -1, math.inf
     for k in range(len(normals)):
         den = float(normals[k] @ d)  # Eq. 7's denominator
         num = float(offsets[k] - normals[k] @ s)
@@ -174,10 +174,12 @@ def first_face(normals: Array, offsets: Array, s: Array, f: Array) -> tuple[int,
         t = num / den
         if den < 0:
             # On an edge two faces tie at the same t: the one met at the shallower angle is entered last.
-            if face < 0 or t > t_in + 1e-12 or (t > t_in - 1e-12 and abs(den) < best_den):
+            # The entering face is the one of the largest t, also when S lies on the solid's boundary (t <= 0).
+            if face < 0 or t > t_in + 1e-9 or (t > t_in - 1e-9 and abs(den) < best_den):
                 t_in, face, best_den = max(t, t_in), k, abs(den)
         else:
             t_out = min(t_out, t)
+    t_in = max(t_in, 0.0)
     if t_out - t_in <= 1e-9 or face < 0:  # missed, or only touched
         return None
     return face, t_in
@@ -187,6 +189,18 @@ def _foot_point(p: Array, a: Array, b: Array) -> Array:
     d = b - a
     t = float(np.clip((p - a) @ d / max(float(d @ d), 1e-24), 0.0, 1.0))
     return a + t * d
+
+
+def _faces_through(normals: Array, offsets: Array, p: Array, d: Array, first: int) -> list[int]:
+    """`first`, then the other faces S->F enters at P too: at a vertex or an edge P lies on several."""
+    tol = 1e-9 * (1.0 + float(np.abs(p).max()))
+    on = np.nonzero((np.abs(normals @ p - offsets) <= tol) & (normals @ d < 0))[0]
+    return [first, *(int(k) for k in on if k != first)]
+
+
+def _usable(q: Array, seen: list[Array], in_bounds) -> bool:
+    """A foot point not yet visited on this chain, inside the world when `in_bounds` is given."""
+    return all(np.linalg.norm(q - v) > 1e-9 for v in seen) and (in_bounds is None or in_bounds(q))
 
 
 def paper_extruded(
@@ -203,19 +217,17 @@ def paper_extruded(
     normals, offsets, edges = _faces(poly, zlo, zhi)
     chain: list[Array] = []
     cur = np.asarray(s, float)
-    for _ in range(8):
+    for _ in range(len(poly) + 2):  # at most one step per side face, and the top
         hit = first_face(normals, offsets, cur, f)
         if hit is None or hit[1] >= 1.0 - 1e-12:
             break
-        face, t = hit
-        p = cur + t * (f - cur)
-        feet = [_foot_point(p, a, b) for a, b in edges[face]]
+        p = cur + hit[1] * (f - cur)
         seen = [cur, *chain]
-        feet = [
-            q
-            for q in feet
-            if all(np.linalg.norm(q - v) > 1e-9 for v in seen) and (in_bounds is None or in_bounds(q))
-        ]
+        feet: list[Array] = []
+        for face in _faces_through(normals, offsets, p, f - cur, hit[0]):
+            feet = [q for q in (_foot_point(p, a, b) for a, b in edges[face]) if _usable(q, seen, in_bounds)]
+            if feet:
+                break
         if not feet:
             break
         a = min(feet, key=lambda q: float(np.linalg.norm(q - p)))
