@@ -331,18 +331,21 @@ async def test_without_patience_or_heartbeat_the_retries_end_a_download(udp_port
     assert err.value.result is MissionResult.TIMEOUT and "no item 1 of 3 after 3 tries" in str(err.value)
 
 
-async def _upload_to_hand_driven_vehicle(udp_port, *, final_ack: int | None, store_other: bool = False):
+async def _upload_to_hand_driven_vehicle(
+    udp_port, *, final_ack: int | None, store_other: bool = False, late_ack: int = mavlink.MAV_MISSION_ERROR
+):
     """A hand-driven vehicle takes a 3-item fence, then ends with `final_ack` (None: the ack is lost) and
-    answers any later item with MAV_MISSION_ERROR, as ArduPilot does once its transfer has ended; a
-    download returns what it stored (`store_other`: not what was sent). Returns (upload result, items
-    sent after the last request)."""
+    answers any later item with `late_ack` (ArduPilot: MAV_MISSION_ERROR once its transfer has ended;
+    PX4: ACCEPTED again for a repeat of the last item); a download returns what it stored
+    (`store_other`: not what was sent). Returns (upload result, items sent after the last request,
+    downloads asked for)."""
     from companion.mavlink.items import MissionItem
 
     vehicle = await Link.connect(f"udpin:127.0.0.1:{udp_port}", system_id=1, component_id=1)
     client_link = await Link.connect(f"udpout:127.0.0.1:{udp_port}")
     items = pf.fence(_home())[:3]
     stored: list[MissionItem] = []
-    late = {"items": 0}
+    late = {"items": 0, "downloads": 0}
     try:
         client = MissionClient(
             client_link,
@@ -368,15 +371,16 @@ async def _upload_to_hand_driven_vehicle(udp_port, *, final_ack: int | None, sto
                     kind = msg.get_type()
                     if kind == "MISSION_ITEM_INT":
                         late["items"] += 1
-                        vehicle.send(vehicle.mav.mission_ack_encode(1, 191, mavlink.MAV_MISSION_ERROR, fence))
+                        vehicle.send(vehicle.mav.mission_ack_encode(1, 191, late_ack, fence))
                     elif kind == "MISSION_REQUEST_LIST":
+                        late["downloads"] += 1
                         vehicle.send(vehicle.mav.mission_count_encode(1, 191, 3, fence))
                     elif kind == "MISSION_REQUEST_INT":
                         vehicle.send(stored[msg.seq].to_msg(1, 191))
 
         server = asyncio.create_task(vehicle_side())
         try:
-            return await client.upload(items, MissionType.FENCE), late["items"]
+            return await client.upload(items, MissionType.FENCE), late["items"], late["downloads"]
         finally:
             server.cancel()
     finally:
@@ -384,14 +388,23 @@ async def _upload_to_hand_driven_vehicle(udp_port, *, final_ack: int | None, sto
         await vehicle.close()
 
 
-async def test_a_lost_final_ack_is_waited_for_without_resending_the_last_item(udp_port):
-    result, late = await _upload_to_hand_driven_vehicle(udp_port, final_ack=None)
-    assert result == 0 and late == 0  # read back and equal; nothing sent that ArduPilot would refuse
+async def test_a_lost_final_ack_on_ardupilot_is_settled_by_the_read_back(udp_port):
+    result, late, downloads = await _upload_to_hand_driven_vehicle(udp_port, final_ack=None)
+    assert result == 0 and late == 1 and downloads == 1  # the last item again: ERROR; read back, equal
+
+
+async def test_a_lost_final_ack_on_px4_is_drawn_again_by_the_last_item(udp_port):
+    result, late, downloads = await _upload_to_hand_driven_vehicle(
+        udp_port, final_ack=None, late_ack=mavlink.MAV_MISSION_ACCEPTED
+    )
+    assert result == 0 and late == 1 and downloads == 0  # the repeat's ACCEPTED ends it: no read-back
 
 
 async def test_an_error_ack_after_the_last_item_is_settled_by_the_read_back(udp_port):
-    result, _ = await _upload_to_hand_driven_vehicle(udp_port, final_ack=mavlink.MAV_MISSION_ERROR)
-    assert result == 0
+    result, late, downloads = await _upload_to_hand_driven_vehicle(
+        udp_port, final_ack=mavlink.MAV_MISSION_ERROR
+    )
+    assert result == 0 and late == 0 and downloads == 1
 
 
 async def test_an_error_ack_with_another_plan_stored_fails_the_upload(udp_port):
@@ -399,3 +412,57 @@ async def test_an_error_ack_with_another_plan_stored_fails_the_upload(udp_port):
         await _upload_to_hand_driven_vehicle(udp_port, final_ack=mavlink.MAV_MISSION_ERROR, store_other=True)
     assert err.value.result is MissionResult.TIMEOUT
     assert "an ERROR ack after the last item and the vehicle holds another plan" in str(err.value)
+
+
+async def _download_from_vehicle_that_drops_the_transfer(udp_port, *, patience_s: float):
+    """A hand-driven vehicle as PX4 is after its protocol timeout: it sends item 0 of a 3-item fence,
+    then ignores item requests without a word until a new MISSION_REQUEST_LIST, after which it answers
+    only requests in order from 0. Returns (items, list requests seen)."""
+    from companion.mavlink.items import MissionItem
+
+    vehicle = await Link.connect(f"udpin:127.0.0.1:{udp_port}", system_id=1, component_id=1)
+    client_link = await Link.connect(f"udpout:127.0.0.1:{udp_port}")
+    items = pf.fence(_home())[:3]
+    lists = {"n": 0}
+    try:
+        client = MissionClient(
+            client_link,
+            Autopilot(1, 1, mavlink.MAV_AUTOPILOT_PX4, mavlink.MAV_TYPE_QUADROTOR),
+            TransferConfig(timeout_s=0.05, retries=2, patience_s=patience_s),
+            alive=lambda: True,
+        )
+
+        async def answer():
+            expected: int | None = None  # the next seq the vehicle's side of the download takes
+            with vehicle.subscribe("MISSION_REQUEST_LIST", "MISSION_REQUEST_INT") as sub:
+                while True:
+                    msg = await sub.get(5.0)
+                    if msg.get_type() == "MISSION_REQUEST_LIST":
+                        lists["n"] += 1
+                        expected = 0
+                        vehicle.send(vehicle.mav.mission_count_encode(1, 191, 3, MissionType.FENCE))
+                    elif expected is not None and msg.seq in (expected, expected - 1):
+                        vehicle.send(MissionItem.from_msg(items[msg.seq].to_msg(1, 191)).to_msg(1, 191))
+                        expected = max(expected, msg.seq + 1)
+                        if lists["n"] == 1 and msg.seq == 0:
+                            expected = None  # its side of the transfer ends here, unannounced
+
+        server = asyncio.create_task(answer())
+        try:
+            return await client.download(MissionType.FENCE), lists["n"]
+        finally:
+            server.cancel()
+    finally:
+        await client_link.close()
+        await vehicle.close()
+
+
+async def test_a_download_the_vehicle_dropped_is_started_again_while_patience_lasts(udp_port):
+    got, lists = await _download_from_vehicle_that_drops_the_transfer(udp_port, patience_s=5.0)
+    assert [i.seq for i in got] == [0, 1, 2] and lists == 2
+
+
+async def test_a_dropped_download_without_patience_fails_with_the_item_it_waited_for(udp_port):
+    with pytest.raises(MissionError) as err:
+        await _download_from_vehicle_that_drops_the_transfer(udp_port, patience_s=0.0)
+    assert err.value.result is MissionResult.TIMEOUT and "no item 1 of 3 after 3 tries" in str(err.value)

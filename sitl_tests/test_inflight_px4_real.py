@@ -11,6 +11,7 @@ distance of flight. Skipped without the build (`GEOPLAN_PX4_SITL`, default ../sh
 from __future__ import annotations
 
 import math
+import os
 import time
 
 import pytest
@@ -58,7 +59,11 @@ def fly_planned_lane(
         url = sitl.onboard_url
         sitl.relay = None
         if relay:  # on PX4's onboard port, once the uploads above have let it go
-            sitl.relay = LossyUdpRelay(int(url.rsplit(":", 1)[1]), seed=11).start()
+            sitl.relay = LossyUdpRelay(
+                int(url.rsplit(":", 1)[1]),
+                seed=int(os.environ.get("GEOPLAN_LOSS_SEED", "11")),
+                trace=os.environ.get("GEOPLAN_RELAY_TRACE"),  # a file to record every frame in
+            ).start()
             url = sitl.relay.url
         service = ServiceProcess(
             tmp_path,

@@ -15,12 +15,18 @@ Two ArduPilot habits shape it:
 
 - A repeated item is answered with MAV_MISSION_INVALID_SEQUENCE and the
   vehicle carries on, so such an ack during an upload is not the end.
-- The final MISSION_ACK can be lost. Rather than guess, the client then
-  downloads the plan and compares it with what it sent: equal is success,
-  anything else is `TIMEOUT`. Once every item was requested it never
-  resends the last one: ArduPilot answers an item after its transfer has
-  ended with MAV_MISSION_ERROR (and asks again itself for a lost one); an
-  ERROR ack then is also settled by the read-back.
+- The final MISSION_ACK can be lost. The client then sends the last item
+  again: PX4 answers a repeat of the last item of a finished upload with
+  ACCEPTED once more; ArduPilot answers an item after its transfer has
+  ended with MAV_MISSION_ERROR. An ERROR then, or no answer at all, is
+  settled by downloading the plan and comparing it with what was sent:
+  equal is success, anything else is `TIMEOUT`.
+
+And one PX4 habit: once its side of a download has ended (its 5 s protocol
+timeout, a restart), PX4 ignores item requests without a word. A download
+item that runs out of retries therefore starts the download again from
+MISSION_REQUEST_LIST (asking again, in order, for the items it has, to
+compare them), while patience lasts.
 
 A transfer is cancellable: cancelling the awaiting task sends
 MISSION_ACK(OPERATION_CANCELLED) to the vehicle and leaves no task behind.
@@ -63,9 +69,6 @@ from companion.mavlink.link import Link, Message, addressed_to, from_system
 from companion.transfer.compare import plans_equal
 
 Progress = Callable[[int, int], None]
-FINAL_ACK_WAIT_S = 3.5  # the least wait for the final ack: a vehicle asks again for a lost last item
-# (ArduPilot each second), while resending that item ourselves would be answered with MAV_MISSION_ERROR
-# by ArduPilot once its transfer has ended
 
 
 class MissionType(IntEnum):
@@ -118,6 +121,10 @@ class MissionError(LinkError):
         self.mission_type = mission_type
         prefix = f"{mission_type.name.lower()} " if mission_type is not None else ""
         super().__init__(result, prefix + detail)
+
+
+class _Stalled(Exception):
+    """A download step whose retries ran out: the download starts again while patience lasts."""
 
 
 @dataclass(frozen=True)
@@ -214,73 +221,126 @@ class MissionClient:
                 self._cancel(mission_type)
             raise
 
-    async def _download(self, mission_type: MissionType, progress: Progress | None) -> Download:
+    async def _download(
+        self, mission_type: MissionType, progress: Progress | None, known: Download | None = None
+    ) -> Download:
+        """The plan, item by item; a stalled item restarts the download from MISSION_REQUEST_LIST while
+        patience lasts (PX4 silently ignores item requests once its side of the transfer has ended).
+
+        With `known` (a plan downloaded before) and a vehicle that names its plans (a nonzero opaque
+        id), a MISSION_COUNT with the same count and id ends the download at once: `known` is returned."""
         mt = int(mission_type)
         with self._subscribe(
             mission_type, "MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_ACK"
         ) as sub:
-            request_list = self.link.mav.mission_request_list_encode(*self._target, mt)
-            self.link.send(request_list)
-            count_msg = await self._await(
-                sub,
-                mission_type,
-                ("MISSION_COUNT",),
-                lambda: self.link.send(request_list),
-                "no MISSION_COUNT",
-            )
-            count = int(count_msg.count)
-            if not 0 <= count <= 65535:
-                raise MissionError(
-                    MissionResult.INVALID, f"MISSION_COUNT {count} is out of range", mission_type
-                )
-            opaque_id = extensions.read(count_msg, extensions.COUNT_OPAQUE_ID)
             items: dict[int, MissionItem] = {}
-            for seq in range(count):
-                request = self.link.mav.mission_request_int_encode(*self._target, seq, mt)
-                self.link.send(request)
-                while seq not in items:
-                    msg = await self._await(
-                        sub,
-                        mission_type,
-                        ("MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_COUNT"),
-                        functools.partial(self.link.send, request),
-                        f"no item {seq} of {count}",
+            stalled_since, stalled_at = 0.0, -1  # patience counts from the first stall at this many items
+            while True:
+                count, opaque_id = await self._count(sub, mission_type)
+                if (
+                    known is not None
+                    and opaque_id
+                    and (count, opaque_id)
+                    == (
+                        len(known.items),
+                        known.opaque_id,
                     )
-                    if msg.get_type() == "MISSION_COUNT":
-                        if int(msg.count) != count:
-                            raise MissionError(
-                                MissionResult.INVALID,
-                                f"two MISSION_COUNTs ({count} and {int(msg.count)}) in one download: "
-                                "another system answers for the vehicle",
-                                mission_type,
-                            )
-                        continue  # a repeat of the count (our request list was resent)
-                    got = int(msg.seq)
-                    if got == seq:
-                        items[seq] = MissionItem.from_msg(msg)
-                    elif got in items and not items[got].same_as(MissionItem.from_msg(msg)):
-                        raise MissionError(
-                            MissionResult.INVALID,
-                            f"two different items {got} in one download: another system answers for the vehicle",
-                            mission_type,
-                        )
-                    else:
-                        self.ignored += 1  # not the item requested: a late repeat, or not the vehicle's
-                if progress is not None:
-                    progress(seq + 1, count)
-            self.link.send(self.link.mav.mission_ack_encode(*self._target, mavlink.MAV_MISSION_ACCEPTED, mt))
+                ):
+                    self._ack(mission_type)
+                    return known
+                try:
+                    await self._items(sub, mission_type, count, items, progress)
+                    break
+                except _Stalled as stall:
+                    if len(items) > stalled_at:
+                        stalled_since, stalled_at = time.monotonic(), len(items)
+                    if self._gives_up(self.config.retries + 1, stalled_since):
+                        raise MissionError(MissionResult.TIMEOUT, str(stall), mission_type) from None
+            self._ack(mission_type)
         return Download([replace(items[i], mission_type=mt) for i in range(count)], opaque_id)
 
+    def _ack(self, mission_type: MissionType) -> None:
+        self.link.send(
+            self.link.mav.mission_ack_encode(*self._target, mavlink.MAV_MISSION_ACCEPTED, int(mission_type))
+        )
+
+    async def _count(self, sub, mission_type: MissionType) -> tuple[int, int]:
+        """MISSION_REQUEST_LIST until a MISSION_COUNT comes: (count, opaque id or 0)."""
+        request_list = self.link.mav.mission_request_list_encode(*self._target, int(mission_type))
+        self.link.send(request_list)
+        count_msg = await self._await(
+            sub, mission_type, ("MISSION_COUNT",), lambda: self.link.send(request_list), "no MISSION_COUNT"
+        )
+        count = int(count_msg.count)
+        if not 0 <= count <= 65535:
+            raise MissionError(MissionResult.INVALID, f"MISSION_COUNT {count} is out of range", mission_type)
+        return count, extensions.read(count_msg, extensions.COUNT_OPAQUE_ID)
+
+    async def _items(
+        self,
+        sub,
+        mission_type: MissionType,
+        count: int,
+        items: dict[int, MissionItem],
+        progress: Progress | None,
+    ) -> None:
+        """Items 0..count-1 requested in order into `items` (those already there are asked for again, to
+        be compared: PX4 answers requests only in order from 0); `_Stalled` once an item's retries run out."""
+        mt = int(mission_type)
+        for seq in range(count):
+            request = self.link.mav.mission_request_int_encode(*self._target, seq, mt)
+            self.link.send(request)
+            while True:
+                msg = await self._await(
+                    sub,
+                    mission_type,
+                    ("MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_COUNT"),
+                    functools.partial(self.link.send, request),
+                    f"no item {seq} of {count}",
+                    patient=False,
+                )
+                if msg.get_type() == "MISSION_COUNT":
+                    if int(msg.count) != count:
+                        raise MissionError(
+                            MissionResult.INVALID,
+                            f"two MISSION_COUNTs ({count} and {int(msg.count)}) in one download: "
+                            "another system answers for the vehicle",
+                            mission_type,
+                        )
+                    continue  # a repeat of the count (our request list was resent)
+                got, item = int(msg.seq), MissionItem.from_msg(msg)
+                if got in items and not items[got].same_as(item):
+                    raise MissionError(
+                        MissionResult.INVALID,
+                        f"two different items {got} in one download: another system answers for the vehicle",
+                        mission_type,
+                    )
+                if got == seq:
+                    items[seq] = item
+                    break
+                self.ignored += 1  # not the item requested: a late repeat, or not the vehicle's
+            if progress is not None:
+                progress(seq + 1, count)
+
     async def _await(
-        self, sub, mission_type: MissionType, wanted: tuple[str, ...], resend: Callable[[], None], what: str
+        self,
+        sub,
+        mission_type: MissionType,
+        wanted: tuple[str, ...],
+        resend: Callable[[], None],
+        what: str,
+        patient: bool = True,
     ) -> Message:
-        """The next message of a wanted type, resending on timeout; vehicle NACKs raise."""
+        """The next message of a wanted type, resending on timeout; vehicle NACKs raise. Not `patient`:
+        `_Stalled` once the retries are spent (the caller decides what patience means)."""
         tries, since = 0, time.monotonic()
         while True:
             try:
                 msg = await sub.get(self.config.timeout_s)
             except TimeoutError:
                 tries += 1
+                if not patient and tries > self.config.retries:
+                    raise _Stalled(f"{what} after {tries} tries") from None
                 if self._gives_up(tries, since):
                     raise MissionError(
                         MissionResult.TIMEOUT, f"{what} after {tries} tries", mission_type
@@ -333,8 +393,10 @@ class MissionClient:
                     msg = await sub.get(cfg.timeout_s)
                 except TimeoutError:
                     tries += 1
-                    if len(requested) == n:  # only the final ack is awaited: never resend (see below)
-                        if tries <= cfg.retries or time.monotonic() - since < FINAL_ACK_WAIT_S:
+                    if len(requested) == n:  # only the final ack is awaited: the last item again
+                        # draws it (PX4 acks a repeat of the last item; ArduPilot answers ERROR, below)
+                        if tries <= cfg.retries:
+                            self.link.send(last_sent)
                             continue
                         if cfg.verify_lost_ack:
                             return await self._verify(plan, mission_type)

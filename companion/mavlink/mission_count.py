@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
 from companion.mavlink.connection import Connection
 from companion.mavlink.link import from_system
 from companion.mavlink.mission import MissionType
@@ -23,7 +25,15 @@ async def plan_count(
                 conn.link.mav.mission_request_list_encode(ap.system_id, ap.component_id, int(mission_type))
             )
             try:
-                return int((await sub.get(timeout_s)).count)
+                count = int((await sub.get(timeout_s)).count)
             except TimeoutError:
                 continue
+            # ends the download the count opened: PX4 holds it open (and ignores a list request of
+            # another type) until it times out
+            conn.link.send(
+                conn.link.mav.mission_ack_encode(
+                    ap.system_id, ap.component_id, mavlink.MAV_MISSION_ACCEPTED, int(mission_type)
+                )
+            )
+            return count
     return None

@@ -12,6 +12,7 @@ from __future__ import annotations
 import random
 import socket
 import threading
+import time
 from dataclasses import dataclass, field
 
 V1, V2 = 0xFE, 0xFD
@@ -51,6 +52,7 @@ class FrameLoss:
     drop: float = 0.0
     seed: int = 1
     port: int = 0  # where the companion connects (TCP) or is sent to (UDP); 0: any free one
+    trace: str | None = None  # a file to which every frame is written, one line each (see `_trace`)
     dropped: int = 0
     passed: int = 0
     _stop: threading.Event = field(default_factory=threading.Event)
@@ -58,14 +60,23 @@ class FrameLoss:
 
     def __post_init__(self) -> None:
         self._rng = random.Random(self.seed)
+        self._trace_file = open(self.trace, "a", buffering=1) if self.trace else None  # noqa: SIM115
 
-    def _kept(self, frames: list[bytes]) -> list[bytes]:
+    def _kept(self, frames: list[bytes], direction: str = "") -> list[bytes]:
         """The frames that get through, each lost with probability `drop`."""
         with self._lock:
-            kept = [f for f in frames if self._rng.random() >= self.drop]
-            self.dropped += len(frames) - len(kept)
-            self.passed += len(kept)
-        return kept
+            keep = [self._rng.random() >= self.drop for _ in frames]
+            self.dropped += keep.count(False)
+            self.passed += keep.count(True)
+            if self._trace_file is not None:
+                self._trace(frames, keep, direction)
+        return [f for f, k in zip(frames, keep) if k]
+
+    def _trace(self, frames: list[bytes], keep: list[bool], direction: str) -> None:
+        """`<monotonic s> <direction> <kept|lost> <frame hex>`: a record to decode after a failed run."""
+        now = time.monotonic()
+        for f, k in zip(frames, keep):
+            self._trace_file.write(f"{now:.4f} {direction} {'kept' if k else 'lost'} {f.hex()}\n")
 
 
 @dataclass
@@ -91,10 +102,10 @@ class LossyRelay(FrameLoss):
             except OSError:
                 return
             upstream = socket.create_connection(self.upstream)
-            for a, b in ((client, upstream), (upstream, client)):
-                threading.Thread(target=self._pump, args=(a, b), daemon=True).start()
+            for a, b, direction in ((client, upstream, "up"), (upstream, client, "down")):
+                threading.Thread(target=self._pump, args=(a, b, direction), daemon=True).start()
 
-    def _pump(self, src: socket.socket, dst: socket.socket) -> None:
+    def _pump(self, src: socket.socket, dst: socket.socket, direction: str) -> None:
         pending = bytearray()
         try:
             while not self._stop.is_set():
@@ -102,7 +113,7 @@ class LossyRelay(FrameLoss):
                 if not data:
                     break
                 frames, pending = split_frames(pending + data)
-                for frame in self._kept(frames):
+                for frame in self._kept(frames, direction):
                     dst.sendall(frame)
         except OSError:
             pass
@@ -138,13 +149,13 @@ class LossyUdpRelay(FrameLoss):
         self._companion_side = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._companion_side.bind(("127.0.0.1", 0))
         self._vehicle: tuple[str, int] | None = None
-        for src, forward in (
-            (self._vehicle_side, self._to_companion),
-            (self._companion_side, self._to_vehicle),
+        for src, forward, direction in (
+            (self._vehicle_side, self._to_companion, "down"),
+            (self._companion_side, self._to_vehicle, "up"),
         ):
             src.settimeout(0.2)
             threading.Thread(
-                target=self._pump, args=(src, forward), name="lossy udp relay", daemon=True
+                target=self._pump, args=(src, forward, direction), name="lossy udp relay", daemon=True
             ).start()
         return self
 
@@ -160,7 +171,7 @@ class LossyUdpRelay(FrameLoss):
         if self._vehicle is not None:
             self._vehicle_side.sendto(data, self._vehicle)
 
-    def _pump(self, src: socket.socket, forward) -> None:
+    def _pump(self, src: socket.socket, forward, direction: str) -> None:
         while not self._stop.is_set():
             try:
                 data, sender = src.recvfrom(65536)
@@ -169,7 +180,7 @@ class LossyUdpRelay(FrameLoss):
             except OSError:
                 return
             frames, _ = split_frames(bytearray(data))
-            if kept := self._kept(frames):
+            if kept := self._kept(frames, direction):
                 try:
                     forward(b"".join(kept), sender)
                 except OSError:
