@@ -21,7 +21,8 @@ BLOCKED, the goal is enclosed: a proof at that resolution. The segment
 between the centres of two 26-adjacent FREE cells lies in their union, so a
 26-connected chain of FREE cells is a path; start and goal join nearby FREE
 centres by segments the collision world checks, and the chain is pulled
-taut by checked segments. Otherwise every cell is halved (the children of a
+taut by checked segments and tightened by checked slides
+(`planner.refine.tighten`). Otherwise every cell is halved (the children of a
 FREE or BLOCKED cell inherit its class; only MIXED cells are classified
 again) until `MAX_CELLS` or the deadline, which is reported as a timeout.
 """
@@ -38,6 +39,7 @@ import numpy as np
 from planner.collision import CollisionWorld
 from planner.collision.world import obstacle_boxes
 from planner.complete.free2d import Fallback
+from planner.refine.tighten import tighten_path
 from planner.shapes import Box, Cone, Cylinder, Ellipsoid, Prism, Sphere
 
 Array = np.ndarray
@@ -158,6 +160,7 @@ def flood(shape: tuple[int, int, int], passable: Array, sources: Array, target: 
     steps = _STEPS @ np.array([shape[1] * shape[2], shape[2], 1])
     seen = np.zeros(passable.size, bool)
     parent = np.full(passable.size, -1, np.int64)
+    slot = np.zeros(passable.size, np.int64)  # scratch: which candidate last claimed a cell
     frontier = np.unique(sources)
     seen[frontier] = True
     while frontier.size:
@@ -167,10 +170,12 @@ def flood(shape: tuple[int, int, int], passable: Array, sources: Array, target: 
         if time.perf_counter() > deadline:
             return -2, parent
         nb = (frontier[:, None] + steps[None, :]).ravel()
-        ok = passable[nb] & ~seen[nb]
-        new, first = np.unique(nb[ok], return_index=True)
+        pos = np.flatnonzero(passable[nb] & ~seen[nb])
+        slot[nb[pos]] = pos  # the last claim on each cell survives: the new cells without a sort
+        won = pos[slot[nb[pos]] == pos]
+        new = nb[won]
         seen[new] = True
-        parent[new] = frontier[np.flatnonzero(ok)[first] // len(steps)]
+        parent[new] = frontier[won // len(steps)]
         frontier = new
     return -1, parent
 
@@ -274,7 +279,13 @@ def decide(grid: Grid, q: _Problem) -> Fallback | None:
         return None
     centres = grid.centres(grid.unflat(np.array(_chain(parent, hit))))
     path = pull(q.world, np.vstack([q.start, centres, q.goal]), q.margin, q.leg)
-    return None if path is None else Fallback(path, cells=grid.cells)
+    if path is None:
+        return None
+    if q.leg is not None:  # slid along the obstacles by checked moves: a cell path's detours shrink
+        tight = tighten_path(q.world, path, q.margin)
+        if q.world.path_free(tight, q.margin):
+            path = tight
+    return Fallback(path, cells=grid.cells)
 
 
 def plan_grid3d(scene, margin: float, deadline: float = math.inf, max_cells: int = MAX_CELLS) -> Fallback:
