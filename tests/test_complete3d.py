@@ -134,12 +134,14 @@ def test_a_gap_in_the_shell_is_found(gap, budget):
         assert result.extra.get("complete_fallback")
 
 
-def test_the_fallback_path_keeps_the_margin_on_every_segment():
-    scene = _sphere_pocket((0, 0, 1))
+@pytest.mark.parametrize("gap", [(0, 1, 0), (-1, 0, 0), (0, 0, 1)], ids=["side", "behind", "above"])
+def test_the_fallback_path_keeps_the_margin_on_every_segment(gap):
+    scene = _sphere_pocket(gap)
     found = plan_grid3d(scene, margin_for(scene))
     assert found.path is not None and not found.timeout and found.cells > 0
     assert _free_at(scene, found.path, margin_for(scene))
     assert np.allclose(found.path[0], scene.start) and np.allclose(found.path[-1], scene.goal)
+    assert (_crossings(found.path, (10, 10, 10), 4.0) @ np.asarray(gap, float)).min() > 0.7
 
 
 def test_hollow_boxes_closed_and_with_a_window():

@@ -150,7 +150,9 @@ def classify(
     return True
 
 
-def flood(shape: tuple[int, int, int], passable: Array, sources: Array, target: Array, deadline: float):
+def flood(
+    shape: tuple[int, int, int], passable: Array, sources: Array, target: Array, deadline: float
+) -> tuple[int, Array]:
     """A breadth-first fill of the 26-neighbours from the sources, in a padded grid of this shape.
 
     Returns (the first target cell reached, -1 when none is, -2 at the
