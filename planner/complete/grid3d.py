@@ -234,10 +234,12 @@ def _size(grid: Grid) -> str:
 
 
 def undecided(grid: Grid, what: str) -> Fallback:
+    """A timeout: the deadline or the cell budget came before a path or a proof."""
+    joined = " (start and goal are joined only through cells partly inside the grown obstacles)"
     return Fallback(
         None,
         f"undecided: the {what} ran out at a {_size(grid)} before a free path or a proof of enclosure "
-        "was found (start and goal joined only through cells partly inside the grown obstacles)",
+        f"was found{joined if what == 'cell budget' else ''}",
         timeout=True,
         cells=grid.cells,
     )
