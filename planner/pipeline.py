@@ -26,6 +26,7 @@ from planner.subgoal import rules as subgoal_rules
 from planner.subgoal.greedy import paper_walk
 from planner.subgoal.search import subgoal_search
 from planner.subgoal.walls import WallBound, wall_bound
+from planner.warmup import warm_up
 
 
 def margin_for(scene: Scene) -> float:
@@ -282,3 +283,7 @@ def plan_paper(scene: Scene, max_steps: int = 2000) -> PlanResult:
     arr = np.array(walk.path)
     done = _finish(scene, world, arr, "paper", t0, walk.steps, subgoals=arr[1:-1])
     return replace(done, extra={**done.extra, "merged": walk.merged}) if walk.merged else done
+
+
+# Last, with every function defined: the process's first-run costs are paid here, at import (planner.warmup).
+warm_up(plan_subgoal, wall_bound)

@@ -50,24 +50,36 @@ def _support(obstacle, normals: Array) -> Array:
     return (normals @ obstacle.vertices.T).max(axis=1)
 
 
+def _after(a: Array) -> Array:
+    """`a` shifted by one row, row i holding a[i + 1] (np.roll(a, -1, axis=0) without its per-call cost)."""
+    return np.concatenate((a[1:], a[:1]))
+
+
+def _before(a: Array) -> Array:
+    """`a` shifted by one row, row i holding a[i - 1] (np.roll(a, 1, axis=0))."""
+    return np.concatenate((a[-1:], a[:-1]))
+
+
 def _polygon_normals(vertices: Array, split_corners: bool) -> Array:
-    e = np.roll(vertices, -1, axis=0) - vertices
-    ang = np.arctan2(-e[:, 0], e[:, 1])  # outward normal angle of each edge (CCW polygon)
+    e = _after(vertices) - vertices
+    ang = np.arctan2(-e[:, 0], e[:, 1]).tolist()  # outward normal angle of each edge (CCW polygon)
     out = []
-    for i in range(len(ang)):
-        out.append(ang[i])
+    for i, a in enumerate(ang):
+        out.append(a)
         if split_corners:
-            turn = (ang[(i + 1) % len(ang)] - ang[i]) % (2 * math.pi)
+            turn = (ang[(i + 1) % len(ang)] - a) % (2 * math.pi)
             pieces = int(math.ceil(turn / MAX_CORNER_TURN - 1e-9))
-            out.extend(ang[i] + turn * k / pieces for k in range(1, pieces))
-    ang = np.asarray(out)
-    return np.column_stack([np.cos(ang), np.sin(ang)])
+            out.extend(a + turn * k / pieces for k in range(1, pieces))
+    angles = np.asarray(out)
+    normals = np.empty((len(out), 2))
+    normals[:, 0], normals[:, 1] = np.cos(angles), np.sin(angles)
+    return normals
 
 
 def _hull_from_support(normals: Array, h: Array) -> Array:
     """Vertices where consecutive support lines n_i . x = h_i meet (CCW normals)."""
-    n1, n2 = normals, np.roll(normals, -1, axis=0)
-    h1, h2 = h, np.roll(h, -1)
+    n1, n2 = normals, _after(normals)
+    h1, h2 = h, _after(h)
     det = n1[:, 0] * n2[:, 1] - n1[:, 1] * n2[:, 0]
     x = (h1 * n2[:, 1] - h2 * n1[:, 1]) / det
     y = (n1[:, 0] * h2 - n2[:, 0] * h1) / det
@@ -95,12 +107,36 @@ def _hull_cached(obstacle, margin: float, curve_normals: int, split_corners: boo
         normals = np.column_stack([np.cos(ang), np.sin(ang)])
     else:
         normals = _polygon_normals(obstacle.vertices, split_corners)
-    hull = _hull_from_support(normals, _support(obstacle, normals) + margin)
-    # Corner normals at margin 0 give repeated vertices: keep one of each.
-    keep = np.linalg.norm(hull - np.roll(hull, 1, axis=0), axis=1) > 1e-12 * (1.0 + np.abs(hull).max())
-    hull = np.ascontiguousarray(hull[keep])
+    if len(normals) <= FLOAT_HULL_MAX:
+        hull = _small_hull(normals.tolist(), (_support(obstacle, normals) + margin).tolist())
+    else:
+        hull = _hull_from_support(normals, _support(obstacle, normals) + margin)
+        # Corner normals at margin 0 give repeated vertices: keep one of each.
+        keep = np.linalg.norm(hull - _before(hull), axis=1) > 1e-12 * (1.0 + np.abs(hull).max())
+        hull = np.ascontiguousarray(hull[keep])
     hull.setflags(write=False)
     return hull
+
+
+FLOAT_HULL_MAX = 32  # support lines up to which float loops beat numpy's per-call cost
+
+
+def _small_hull(normals: list, h: list) -> Array:
+    """`_hull_from_support` and the repeated-vertex filter in float loops: the same operations, the same results."""
+    k = len(h)
+    pts = []
+    for i in range(k):
+        (a0, a1), (b0, b1) = normals[i], normals[(i + 1) % k]
+        h1, h2 = h[i], h[(i + 1) % k]
+        det = a0 * b1 - a1 * b0
+        pts.append(((h1 * b1 - h2 * a1) / det, (a0 * h2 - b0 * h1) / det))
+    tol = 1e-12 * (1.0 + max(abs(c) for p in pts for c in p))
+    kept = []
+    for p, q in zip(pts, pts[-1:] + pts[:-1]):
+        dx, dy = p[0] - q[0], p[1] - q[1]
+        if math.sqrt(dx * dx + dy * dy) > tol:
+            kept.append(p)
+    return np.array(kept, dtype=float).reshape(-1, 2)
 
 
 def hull(obstacle, margin: float, curve_normals: int = CURVE_NORMALS) -> Array:
@@ -142,8 +178,8 @@ class _Ring:
     @classmethod
     def of(cls, poly: Array) -> _Ring:
         poly = np.asarray(poly, float)
-        nxt = np.roll(poly, -1, axis=0)
-        prv = np.roll(poly, 1, axis=0)
+        nxt = _after(poly)
+        prv = _before(poly)
         cx, cy = poly.mean(axis=0).tolist()
         return cls(
             poly,
