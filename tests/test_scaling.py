@@ -61,3 +61,30 @@ def test_large_scenes_continue_a_family_at_its_density(tmp_path):
     gaps = np.linalg.norm(centers[:, None] - centers[None], axis=2) + 100 * np.eye(40)
     assert gaps.min() >= 1.1 - 1e-3  # bounding circles apart, and 0.1 m more
     assert large_families({"scale3d-overlap": [(1000, base)]}, tmp_path / "none") == {}
+
+
+def test_a_published_table_is_read_back_as_it_was_written(tmp_path):
+    from planner.bench.results_figures import scaling_figure
+    from planner.bench.scaling import ScalingFit, ScalingPoint, parse_scaling
+
+    def fit(family, method, times):
+        points = tuple(
+            ScalingPoint(family, method, n, "ok" if t else "timeout", t or float("nan"), None)
+            for n, t in times
+        )
+        ok = [p for p in points if p.status == "ok"]
+        k, c = fit_power_law([p.obstacles for p in ok], [p.time_ms for p in ok]) or (None, None)
+        return ScalingFit(family, method, k, c, points)
+
+    fits = [
+        fit("scale2d-disjoint", "subgoal", [(10, 1.25), (100, 6.5), (10000, 97.34)]),
+        fit("scale3d-overlap", "astar", [(10, 217.35), (100, None)]),  # no 10,000: an empty cell
+    ]
+    table = format_scaling(fits)
+    back = parse_scaling("# Results\n\nsome text\n\n" + table + "\n\n![scaling](img/scaling.png)\n")
+    assert format_scaling(back) == table
+    assert [(p.obstacles, p.status) for p in back[1].points] == [(10, "ok"), (100, "timeout")]
+    assert back[0].exponent == pytest.approx(fits[0].exponent, abs=1e-3)
+    assert parse_scaling("no table here") == []
+    png = scaling_figure(back, tmp_path / "scaling.png")
+    assert png.stat().st_size > 0

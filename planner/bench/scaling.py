@@ -128,3 +128,35 @@ def format_scaling(fits: Sequence[ScalingFit]) -> str:
         k = "-" if f.exponent is None else f"{f.exponent:.2f}"
         lines.append(f"| {f.family} | {f.method} | " + " | ".join(cells) + f" | {k} |")
     return "\n".join(lines)
+
+
+def parse_scaling(markdown: str) -> list[ScalingFit]:
+    """The fits back from a `format_scaling` table found in `markdown` (docs/results.md), refitted from its times.
+
+    A published table can so be drawn again (`scaling_figure`) without
+    measuring: the plot then shows exactly the figures the document gives.
+    An empty cell is a count the family does not reach; a word is a status.
+    """
+    lines = [line.strip() for line in markdown.splitlines()]
+    head = next((i for i, line in enumerate(lines) if line.startswith("| family | method | n=")), None)
+    if head is None:
+        return []
+    counts = [int(cell.strip()[2:-3]) for cell in lines[head].strip("|").split("|")[2:-1]]
+    fits = []
+    for line in lines[head + 2 :]:
+        if not line.startswith("|"):
+            break
+        family, method, *cells, _k = (cell.strip() for cell in line.strip("|").split("|"))
+        points = tuple(_point(family, method, n, cell) for n, cell in zip(counts, cells) if cell)
+        ok = [p for p in points if p.status == "ok"]
+        fit = fit_power_law([p.obstacles for p in ok], [p.time_ms for p in ok])
+        fits.append(ScalingFit(family, method, fit[0] if fit else None, fit[1] if fit else None, points))
+    return fits
+
+
+def _point(family: str, method: str, n: int, cell: str) -> ScalingPoint:
+    """One table cell: a time in ms (status ok) or a failure status."""
+    try:
+        return ScalingPoint(family, method, n, "ok", float(cell), None)
+    except ValueError:
+        return ScalingPoint(family, method, n, cell, math.nan, None)
