@@ -119,24 +119,35 @@ def paper_walk(
             return Walk(path, steps, f"no path after {max_steps} greedy steps", True, merged)
         if not isinstance(stop, _Inside):
             return Walk(path, steps, stop, False, merged)
-        seed = [stop.index, *(j for j, o in enumerate(obstacles) if o.contains(stop.point, world.clearance))]
-        grown = grow_cluster(obstacles, seed, (start, goal), margin)
-        if grown is None or len(grown[0]) < 2:
-            why = (
-                "the hull of the obstacles there would hold the start or the goal"
-                if grown is None
-                else "alone"
-            )
+        merged_in = _merge(obstacles, origin, stop, (start, goal), margin, world.clearance)
+        if isinstance(merged_in, str):
             return Walk(
                 path,
                 steps,
-                f"a sub-goal of {label(stop.index)} lies inside an obstacle ({why})",
+                f"a sub-goal of {label(stop.index)} lies inside an obstacle ({merged_in})",
                 False,
                 merged,
             )
-        members, hull = grown
-        origin = [o for i, o in enumerate(origin) if i not in members] + [
-            sorted(k for i in members for k in origin[i])
-        ]
-        obstacles = [o for i, o in enumerate(obstacles) if i not in members] + [hull]
+        obstacles, origin = merged_in
         world = make_world(obstacles)
+
+
+def _merge(
+    obstacles: list[Obstacle],
+    origin: list[list[int]],
+    stop: _Inside,
+    keep_out: tuple[Array, Array],
+    margin: float,
+    clearance: float,
+) -> tuple[list[Obstacle], list[list[int]]] | str:
+    """The obstacles with the cluster round the stray sub-goal as one hull, and their scene indices; or why not."""
+    seed = [stop.index, *(j for j, o in enumerate(obstacles) if o.contains(stop.point, clearance))]
+    grown = grow_cluster(obstacles, seed, keep_out, margin)
+    if grown is None:
+        return "the hull of the obstacles there would hold the start or the goal"
+    members, hull = grown
+    if len(members) < 2:
+        return "no other obstacle there to merge it with"
+    rest = [i for i in range(len(obstacles)) if i not in members]
+    joined = sorted(k for i in members for k in origin[i])
+    return [obstacles[i] for i in rest] + [hull], [origin[i] for i in rest] + [joined]
