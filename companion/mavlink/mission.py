@@ -205,10 +205,14 @@ class MissionClient:
         return (await self.download_with_id(mission_type, progress)).items
 
     async def download_with_id(
-        self, mission_type: MissionType = MissionType.MISSION, progress: Progress | None = None
+        self,
+        mission_type: MissionType = MissionType.MISSION,
+        progress: Progress | None = None,
+        known: Download | None = None,
     ) -> Download:
+        """The plan with the vehicle's id of it; `known` when the vehicle names the same one (see `_download`)."""
         async with self._lock:
-            return await self._guarded(mission_type, self._download(mission_type, progress))
+            return await self._guarded(mission_type, self._download(mission_type, progress, known))
 
     async def _guarded(self, mission_type: MissionType, coro):
         try:

@@ -57,7 +57,7 @@ from companion.mavlink.connection import Connection
 from companion.mavlink.errors import LinkError
 from companion.mavlink.heartbeat import Autopilot, Flavour
 from companion.mavlink.items import MissionItem
-from companion.mavlink.mission import MissionType
+from companion.mavlink.mission import Download, MissionType
 from companion.planning.corner_cut import corner_buffer_m
 from companion.planning.leg_planner import vehicle_limits
 from companion.planning.limits import LimitsError
@@ -233,7 +233,7 @@ async def _mode(conn: Connection, custom_mode: int) -> None:
     )
 
 
-async def _set_current(conn: Connection, seq: int, timeout_s: float = 5.0) -> None:
+async def _set_current(conn: Connection, seq: int, timeout_s: float = 10.0) -> None:
     """MAV_CMD_DO_SET_MISSION_CURRENT (MISSION_SET_CURRENT where the command is not supported), confirmed
     from MISSION_CURRENT."""
     ap = conn.autopilot
@@ -246,14 +246,21 @@ async def _set_current(conn: Connection, seq: int, timeout_s: float = 5.0) -> No
             timeout_s=conn.mission.config.timeout_s,
             retries=COMMAND_RETRIES,
         )
+        unacked = None
     except CommandError as exc:
         if exc.result is not CommandResult.UNSUPPORTED:
             raise
-        conn.link.send(conn.link.mav.mission_set_current_encode(ap.system_id, ap.component_id, seq))
+        # PX4: the message, which has no ack, sent again until MISSION_CURRENT shows it taken
+        unacked = conn.link.mav.mission_set_current_encode(ap.system_id, ap.component_id, seq)
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        if (await conn.telemetry.mission_current(timeout_s=2.0, fresh=True)).seq == seq:
-            return
+        if unacked is not None:
+            conn.link.send(unacked)
+        try:
+            if (await conn.telemetry.mission_current(timeout_s=1.0, fresh=True)).seq == seq:
+                return
+        except LinkError:
+            continue  # lost on a lossy link: asked again
     raise LinkError(inflight.Verdict.REFUSE, f"MISSION_CURRENT did not confirm item {seq}")
 
 
@@ -379,13 +386,20 @@ async def _replan(
     try:
         if hold.commands:
             await _mode(conn, hold.mode)
-        held = await _held(conn, hold)
     except LinkError as exc:
         return "failed", await _safe(conn, hold, f"could not hold the vehicle: {exc}"), None
+    # the plans are read while the vehicle comes to a stop: on a lossy link each takes seconds
+    stopping = asyncio.ensure_future(_held(conn, hold))
     try:
-        snap = await read_plans(conn, mem.params, mem.home)
+        snap = await read_plans(conn, mem.params, mem.home, Download(list(mem.seen_fence), mem.fence_id))
     except LinkError as exc:
+        stopping.cancel()
+        await asyncio.gather(stopping, return_exceptions=True)
         return "failed", await _safe(conn, hold, f"could not read the fence and mission: {exc}"), None
+    try:
+        held = await stopping
+    except LinkError as exc:
+        return "failed", await _safe(conn, hold, f"could not hold the vehicle: {exc}"), None
     assert held.position is not None and held.mission is not None
     mem.seen_fence, mem.fence_id = list(snap.fence), snap.fence_id
     mem.home, mem.params, mem.counts = snap.home, snap.params, (len(snap.mission), len(snap.fence))

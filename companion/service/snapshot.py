@@ -8,7 +8,7 @@ from companion.geo.geodesy import GeoPoint
 from companion.mavlink.connection import Connection
 from companion.mavlink.heartbeat import Autopilot, Flavour
 from companion.mavlink.items import MissionItem
-from companion.mavlink.mission import MissionType
+from companion.mavlink.mission import Download, MissionType
 from companion.transfer.vehicle_form import from_vehicle
 
 
@@ -57,10 +57,14 @@ def _ardupilot_home(autopilot: Autopilot, mission: list[MissionItem]) -> GeoPoin
     return GeoPoint(h.lat_deg, h.lon_deg, h.alt_m)
 
 
-async def read_plans(conn: Connection, params: dict[str, float], home: GeoPoint) -> Snapshot:
+async def read_plans(
+    conn: Connection, params: dict[str, float], home: GeoPoint, fence_known: Download | None = None
+) -> Snapshot:
     """Fence and mission only, with the parameters and home of the last full read: what an in-flight
-    replan needs while the vehicle is held (a full parameter download takes tens of seconds on a lossy link)."""
-    fence = await conn.mission.download_with_id(MissionType.FENCE)
+    replan needs while the vehicle is held (a full parameter download takes tens of seconds on a lossy link).
+    `fence_known`: the fence just read, taken again without its items when the vehicle's id of it is
+    unchanged (PX4 names its plans; ArduPilot does not, and its fence is read again)."""
+    fence = await conn.mission.download_with_id(MissionType.FENCE, known=fence_known)
     mission = await conn.mission.download_with_id(MissionType.MISSION)
     return Snapshot(
         conn.autopilot, params, home, fence.items, mission.items, mission.opaque_id, fence.opaque_id
