@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -103,5 +104,10 @@ def test_start_equal_to_goal_is_a_zero_length_path():
 
 
 def test_the_paper_walk_out_of_steps_is_a_timeout():
-    result = plan(_ring2d(gap=True), method="paper", max_steps=1)
+    # Fig. 9's walk takes nine steps. (In the ring the first sub-goal lies inside a neighbour whose hull
+    # with the ring would hold the goal: that is `unreachable` after one step, planner.subgoal.greedy.)
+    fig9 = Scene.load(Path(__file__).resolve().parents[1] / "planner" / "data" / "fig9-rectangles.json")
+    result = plan(fig9, method="paper", max_steps=1)
     assert result.status is Status.TIMEOUT and "greedy steps" in result.reason
+    ring = plan(_ring2d(gap=True), method="paper")
+    assert ring.status is Status.UNREACHABLE and "would hold the start or the goal" in ring.reason
