@@ -466,3 +466,56 @@ async def test_a_dropped_download_without_patience_fails_with_the_item_it_waited
     with pytest.raises(MissionError) as err:
         await _download_from_vehicle_that_drops_the_transfer(udp_port, patience_s=0.0)
     assert err.value.result is MissionResult.TIMEOUT and "no item 1 of 3 after 3 tries" in str(err.value)
+
+
+async def test_a_repeated_count_draws_a_lost_item_request_again(udp_port):
+    """PX4 repeats MISSION_COUNT until the first item is asked for, and after its protocol timeout (1 s
+    here) ignores the download. The first request lost, the client asks again on the repeat: without
+    patience or a retry, its 2 s step timeout would have failed the download."""
+    from companion.mavlink.items import MissionItem
+
+    vehicle = await Link.connect(f"udpin:127.0.0.1:{udp_port}", system_id=1, component_id=1)
+    client_link = await Link.connect(f"udpout:127.0.0.1:{udp_port}")
+    items = pf.fence(_home())[:3]
+    seen = {"lists": 0, "requests of 0": 0}
+    try:
+        client = MissionClient(
+            client_link,
+            Autopilot(1, 1, mavlink.MAV_AUTOPILOT_PX4, mavlink.MAV_TYPE_QUADROTOR),
+            TransferConfig(timeout_s=2.0, retries=0),
+        )
+
+        async def answer():
+            count = vehicle.mav.mission_count_encode(1, 191, 3, MissionType.FENCE)
+            with vehicle.subscribe("MISSION_REQUEST_LIST", "MISSION_REQUEST_INT") as sub:
+                asked, listed_at = False, 0.0
+                while True:
+                    try:
+                        msg = await sub.get(0.05)
+                    except TimeoutError:
+                        if seen["lists"] and not asked and time.monotonic() - listed_at < 1.0:
+                            vehicle.send(count)  # its count again, until item 0 is asked for
+                        continue
+                    if msg.get_type() == "MISSION_REQUEST_LIST":
+                        seen["lists"] += 1
+                        listed_at = time.monotonic()
+                        vehicle.send(count)
+                        continue
+                    if not asked and time.monotonic() - listed_at >= 1.0:
+                        continue  # its side of the download timed out: ignored without a word
+                    if msg.seq == 0:
+                        seen["requests of 0"] += 1
+                        if seen["requests of 0"] == 1:
+                            continue  # lost
+                    asked = True
+                    vehicle.send(MissionItem.from_msg(items[msg.seq].to_msg(1, 191)).to_msg(1, 191))
+
+        server = asyncio.create_task(answer())
+        try:
+            got = await client.download(MissionType.FENCE)
+        finally:
+            server.cancel()
+    finally:
+        await client_link.close()
+        await vehicle.close()
+    assert [i.seq for i in got] == [0, 1, 2] and seen == {"lists": 1, "requests of 0": 2}

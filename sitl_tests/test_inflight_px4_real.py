@@ -94,7 +94,9 @@ LOSS_SPEED_FACTOR = 2.0  # under loss the reaction takes seconds of wall time mo
 
 
 @pytest.mark.parametrize(
-    ("vehicle", "loss"), [("quad", 0.0), ("plane", 0.0), ("quad", 0.2)], ids=["quad", "plane", "quad-loss20"]
+    ("vehicle", "loss"),
+    [("quad", 0.0), ("plane", 0.0), ("quad", 0.2), ("plane", 0.2)],
+    ids=["quad", "plane", "quad-loss20", "plane-loss20"],
 )
 def test_replan_goes_round_a_new_circle_across_the_current_leg_on_real_px4(tmp_path, vehicle, loss):
     """A 40 m circle appears on the lane being flown, 380 m or more ahead: PX4 is held (AUTO.LOITER),

@@ -22,11 +22,17 @@ Two ArduPilot habits shape it:
   settled by downloading the plan and comparing it with what was sent:
   equal is success, anything else is `TIMEOUT`.
 
-And one PX4 habit: once its side of a download has ended (its 5 s protocol
-timeout, a restart), PX4 ignores item requests without a word. A download
-item that runs out of retries therefore starts the download again from
-MISSION_REQUEST_LIST (asking again, in order, for the items it has, to
-compare them), while patience lasts.
+Two PX4 habits, too:
+
+- It repeats MISSION_COUNT (about each 250 ms of its time) until the first
+  item is asked for. A repeated count answers a lost item request: the
+  request is sent again at once, not after the step timeout, which the
+  repeats would otherwise keep from running out.
+- Once its side of a download has ended (its 5 s protocol timeout, a
+  restart), PX4 ignores item requests without a word. A download item that
+  runs out of retries therefore starts the download again from
+  MISSION_REQUEST_LIST (asking again, in order, for the items it has, to
+  compare them), while patience lasts.
 
 A transfer is cancellable: cancelling the awaiting task sends
 MISSION_ACK(OPERATION_CANCELLED) to the vehicle and leaves no task behind.
@@ -273,7 +279,14 @@ class MissionClient:
         request_list = self.link.mav.mission_request_list_encode(*self._target, int(mission_type))
         self.link.send(request_list)
         count_msg = await self._await(
-            sub, mission_type, ("MISSION_COUNT",), lambda: self.link.send(request_list), "no MISSION_COUNT"
+            sub,
+            mission_type,
+            ("MISSION_COUNT",),
+            lambda: self.link.send(request_list),
+            "no MISSION_COUNT",
+            stray=(
+                mavlink.MAV_MISSION_ERROR,
+            ),  # ArduPilot's late answer to our repeat of an upload's last item
         )
         count = int(count_msg.count)
         if not 0 <= count <= 65535:
@@ -311,7 +324,10 @@ class MissionClient:
                             "another system answers for the vehicle",
                             mission_type,
                         )
-                    continue  # a repeat of the count (our request list was resent)
+                    # a repeat of the count: our list request was resent, or (PX4, which repeats
+                    # its count until the first item is asked for) our item request was lost
+                    self.link.send(request)
+                    continue
                 got, item = int(msg.seq), MissionItem.from_msg(msg)
                 if got in items and not items[got].same_as(item):
                     raise MissionError(
@@ -334,9 +350,11 @@ class MissionClient:
         resend: Callable[[], None],
         what: str,
         patient: bool = True,
+        stray: tuple[int, ...] = (),
     ) -> Message:
-        """The next message of a wanted type, resending on timeout; vehicle NACKs raise. Not `patient`:
-        `_Stalled` once the retries are spent (the caller decides what patience means)."""
+        """The next message of a wanted type, resending on timeout; vehicle NACKs raise, but for those
+        `stray` (an earlier transfer's late answers). Not `patient`: `_Stalled` once the retries are
+        spent (the caller decides what patience means)."""
         tries, since = 0, time.monotonic()
         while True:
             try:
@@ -353,6 +371,9 @@ class MissionClient:
                 continue
             if msg.get_type() in wanted:
                 return msg
+            if msg.get_type() == "MISSION_ACK" and msg.type in stray:
+                self.ignored += 1
+                continue
             if msg.get_type() == "MISSION_ACK" and msg.type not in (
                 mavlink.MAV_MISSION_ACCEPTED,
                 mavlink.MAV_MISSION_INVALID_SEQUENCE,

@@ -14,6 +14,7 @@ import socket
 import threading
 import time
 from dataclasses import dataclass, field
+from typing import TextIO
 
 V1, V2 = 0xFE, 0xFD
 SIGNED = 0x01
@@ -69,14 +70,15 @@ class FrameLoss:
             self.dropped += keep.count(False)
             self.passed += keep.count(True)
             if self._trace_file is not None:
-                self._trace(frames, keep, direction)
+                self._trace(self._trace_file, frames, keep, direction)
         return [f for f, k in zip(frames, keep) if k]
 
-    def _trace(self, frames: list[bytes], keep: list[bool], direction: str) -> None:
+    @staticmethod
+    def _trace(out: TextIO, frames: list[bytes], keep: list[bool], direction: str) -> None:
         """`<monotonic s> <direction> <kept|lost> <frame hex>`: a record to decode after a failed run."""
         now = time.monotonic()
         for f, k in zip(frames, keep):
-            self._trace_file.write(f"{now:.4f} {direction} {'kept' if k else 'lost'} {f.hex()}\n")
+            out.write(f"{now:.4f} {direction} {'kept' if k else 'lost'} {f.hex()}\n")
 
 
 @dataclass
