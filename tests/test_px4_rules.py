@@ -132,7 +132,7 @@ def test_non_position_commands_move_to_frame_2_when_nothing_changes():
 def test_unsupported_px4_commands_are_named():
     servo = MissionItem(4, M.MAV_CMD_DO_SET_SERVO, frame=2, params=(9, 1500, 0, 0))
     why = unsupported_reason([MissionItem(0, 16, lat_deg=1, lon_deg=1), servo], MISSION, PX4_QUAD)
-    assert why is not None and "item 1 (seq 4)" in why and "DO_SET_SERVO" in why
+    assert why is not None and "item 1 (seq 4, PX4 seq 3)" in why and "DO_SET_SERVO" in why
     assert unsupported_reason([servo], MISSION, AP_COPTER) is None
 
 
@@ -214,7 +214,7 @@ async def test_an_unsupported_px4_item_is_refused_before_anything_is_sent(tmp_pa
     items.insert(3, MissionItem(3, M.MAV_CMD_DO_SET_SERVO, frame=2, params=(9, 1500, 0, 0)))
     items = [it.with_seq(i) for i, it in enumerate(items)]
     vehicle = Px4Vehicle([], FakeLink(M.MISSION_STATE_NOT_STARTED, 42, len(items)))
-    with pytest.raises(InputError, match=r"item 3 \(seq 3\).*DO_SET_SERVO"):
+    with pytest.raises(InputError, match=r"item 3 \(seq 3, PX4 seq 2\).*DO_SET_SERVO"):
         await upload_verified(vehicle, items, backup_dir=tmp_path, config=FAST)
     assert vehicle.uploads == 0 and not list(tmp_path.iterdir())
 

@@ -108,7 +108,8 @@ def unsupported_reason(
 
     Checked for PX4 (stored_form.supported: commands it does not support,
     commands it takes only in frame 2, DO_SET_ROI modes); the message names
-    the item by its index and seq.
+    the item by its index and seq, home-first as in plan files and a ground
+    station's list, and for a mission also by PX4's own seq, one lower.
     """
     if autopilot is None or autopilot.flavour is not Flavour.PX4:
         return None
@@ -116,7 +117,8 @@ def unsupported_reason(
     for index, it in enumerate(items):
         why = supported(it, rules, len(items))
         if why is not None:
-            return f"item {index} (seq {it.seq}): {why}"
+            px4_seq = f", PX4 seq {it.seq - 1}" if int(mission_type) == MISSION and it.seq > 0 else ""
+            return f"item {index} (seq {it.seq}{px4_seq}): {why}"
     return None
 
 
