@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import time
 
 import plans_fixtures as pf
@@ -279,21 +280,40 @@ def _home():
     return DEFAULT_HOME
 
 
+@contextlib.asynccontextmanager
+async def _hand_driven(udp_port, autopilot: int, config: TransferConfig, alive: bool = False):
+    """A vehicle link the test drives (system 1, component 1) and a MissionClient talking to it."""
+    vehicle = await Link.connect(f"udpin:127.0.0.1:{udp_port}", system_id=1, component_id=1)
+    client_link = await Link.connect(f"udpout:127.0.0.1:{udp_port}")
+    try:
+        ap = Autopilot(1, 1, autopilot, mavlink.MAV_TYPE_QUADROTOR)
+        yield vehicle, MissionClient(client_link, ap, config, alive=lambda: alive)
+    finally:
+        await client_link.close()
+        await vehicle.close()
+
+
+async def _while_serving(vehicle_side, transfer):
+    """`transfer` awaited while the test's vehicle side runs; that side is cancelled after."""
+    server = asyncio.create_task(vehicle_side)
+    try:
+        return await transfer
+    finally:
+        server.cancel()
+
+
 async def _download_with_silent_item(udp_port, *, patience_s: float, alive: bool, unanswered: int):
     """A hand-driven vehicle with a 3-item fence leaves `unanswered` requests of item 1 unanswered; the
     client gives up after 2 retries of 0.05 s, then asks on for `patience_s` while `alive`."""
     from companion.mavlink.items import MissionItem
 
-    vehicle = await Link.connect(f"udpin:127.0.0.1:{udp_port}", system_id=1, component_id=1)
-    client_link = await Link.connect(f"udpout:127.0.0.1:{udp_port}")
     items = pf.fence(_home())[:3]
-    try:
-        client = MissionClient(
-            client_link,
-            Autopilot(1, 1, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, mavlink.MAV_TYPE_QUADROTOR),
-            TransferConfig(timeout_s=0.05, retries=2, patience_s=patience_s),
-            alive=lambda: alive,
-        )
+    async with _hand_driven(
+        udp_port,
+        mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+        TransferConfig(timeout_s=0.05, retries=2, patience_s=patience_s),
+        alive=alive,
+    ) as (vehicle, client):
         asked = {"item 1": 0}
 
         async def answer():
@@ -309,14 +329,8 @@ async def _download_with_silent_item(udp_port, *, patience_s: float, alive: bool
                         item = MissionItem.from_msg(items[msg.seq].to_msg(1, 191))
                         vehicle.send(item.to_msg(1, 191))
 
-        server = asyncio.create_task(answer())
-        try:
-            return await client.download(MissionType.FENCE), asked["item 1"]
-        finally:
-            server.cancel()
-    finally:
-        await client_link.close()
-        await vehicle.close()
+        got = await _while_serving(answer(), client.download(MissionType.FENCE))
+    return got, asked["item 1"]
 
 
 async def test_patience_carries_a_download_past_its_retries_while_the_heartbeat_comes(udp_port):
@@ -341,17 +355,12 @@ async def _upload_to_hand_driven_vehicle(
     downloads asked for)."""
     from companion.mavlink.items import MissionItem
 
-    vehicle = await Link.connect(f"udpin:127.0.0.1:{udp_port}", system_id=1, component_id=1)
-    client_link = await Link.connect(f"udpout:127.0.0.1:{udp_port}")
     items = pf.fence(_home())[:3]
     stored: list[MissionItem] = []
     late = {"items": 0, "downloads": 0}
-    try:
-        client = MissionClient(
-            client_link,
-            Autopilot(1, 1, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, mavlink.MAV_TYPE_QUADROTOR),
-            TransferConfig(timeout_s=0.05, retries=2),
-        )
+    async with _hand_driven(
+        udp_port, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, TransferConfig(timeout_s=0.05, retries=2)
+    ) as (vehicle, client):
 
         async def vehicle_side():
             fence = MissionType.FENCE
@@ -378,14 +387,8 @@ async def _upload_to_hand_driven_vehicle(
                     elif kind == "MISSION_REQUEST_INT":
                         vehicle.send(stored[msg.seq].to_msg(1, 191))
 
-        server = asyncio.create_task(vehicle_side())
-        try:
-            return await client.upload(items, MissionType.FENCE), late["items"], late["downloads"]
-        finally:
-            server.cancel()
-    finally:
-        await client_link.close()
-        await vehicle.close()
+        got = await _while_serving(vehicle_side(), client.upload(items, MissionType.FENCE))
+    return got, late["items"], late["downloads"]
 
 
 async def test_a_lost_final_ack_on_ardupilot_is_settled_by_the_read_back(udp_port):
@@ -420,17 +423,14 @@ async def _download_from_vehicle_that_drops_the_transfer(udp_port, *, patience_s
     only requests in order from 0. Returns (items, list requests seen)."""
     from companion.mavlink.items import MissionItem
 
-    vehicle = await Link.connect(f"udpin:127.0.0.1:{udp_port}", system_id=1, component_id=1)
-    client_link = await Link.connect(f"udpout:127.0.0.1:{udp_port}")
     items = pf.fence(_home())[:3]
     lists = {"n": 0}
-    try:
-        client = MissionClient(
-            client_link,
-            Autopilot(1, 1, mavlink.MAV_AUTOPILOT_PX4, mavlink.MAV_TYPE_QUADROTOR),
-            TransferConfig(timeout_s=0.05, retries=2, patience_s=patience_s),
-            alive=lambda: True,
-        )
+    async with _hand_driven(
+        udp_port,
+        mavlink.MAV_AUTOPILOT_PX4,
+        TransferConfig(timeout_s=0.05, retries=2, patience_s=patience_s),
+        alive=True,
+    ) as (vehicle, client):
 
         async def answer():
             expected: int | None = None  # the next seq the vehicle's side of the download takes
@@ -447,14 +447,8 @@ async def _download_from_vehicle_that_drops_the_transfer(udp_port, *, patience_s
                         if lists["n"] == 1 and msg.seq == 0:
                             expected = None  # its side of the transfer ends here, unannounced
 
-        server = asyncio.create_task(answer())
-        try:
-            return await client.download(MissionType.FENCE), lists["n"]
-        finally:
-            server.cancel()
-    finally:
-        await client_link.close()
-        await vehicle.close()
+        got = await _while_serving(answer(), client.download(MissionType.FENCE))
+    return got, lists["n"]
 
 
 async def test_a_download_the_vehicle_dropped_is_started_again_while_patience_lasts(udp_port):
@@ -474,16 +468,11 @@ async def test_a_repeated_count_draws_a_lost_item_request_again(udp_port):
     patience or a retry, its 2 s step timeout would have failed the download."""
     from companion.mavlink.items import MissionItem
 
-    vehicle = await Link.connect(f"udpin:127.0.0.1:{udp_port}", system_id=1, component_id=1)
-    client_link = await Link.connect(f"udpout:127.0.0.1:{udp_port}")
     items = pf.fence(_home())[:3]
     seen = {"lists": 0, "requests of 0": 0}
-    try:
-        client = MissionClient(
-            client_link,
-            Autopilot(1, 1, mavlink.MAV_AUTOPILOT_PX4, mavlink.MAV_TYPE_QUADROTOR),
-            TransferConfig(timeout_s=2.0, retries=0),
-        )
+    async with _hand_driven(
+        udp_port, mavlink.MAV_AUTOPILOT_PX4, TransferConfig(timeout_s=2.0, retries=0)
+    ) as (vehicle, client):
 
         async def answer():
             count = vehicle.mav.mission_count_encode(1, 191, 3, MissionType.FENCE)
@@ -510,12 +499,5 @@ async def test_a_repeated_count_draws_a_lost_item_request_again(udp_port):
                     asked = True
                     vehicle.send(MissionItem.from_msg(items[msg.seq].to_msg(1, 191)).to_msg(1, 191))
 
-        server = asyncio.create_task(answer())
-        try:
-            got = await client.download(MissionType.FENCE)
-        finally:
-            server.cancel()
-    finally:
-        await client_link.close()
-        await vehicle.close()
+        got = await _while_serving(answer(), client.download(MissionType.FENCE))
     assert [i.seq for i in got] == [0, 1, 2] and seen == {"lists": 1, "requests of 0": 2}
