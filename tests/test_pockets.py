@@ -6,22 +6,31 @@ must say ``unreachable`` exactly when shapely finds start and goal in different 
 free space, and its path may not be shorter than the oracle's (a lower bound: its polygons lie
 inside the grown obstacles). The complete fallback (the search starved of expansions) must also
 come within 1 % of the oracle's shortest length, and so must the default (the search with the
-visibility graph as a competitor) on pockets where the plain search does not. A fixed seed here (conftest.py derandomises
-hypothesis); the long randomised run is bench/pockets.py.
+visibility graph as a competitor) on pockets where the plain search does not.
+
+The same pockets lifted to 3D (tests/pocket_oracle3d.py: full-height cylinders, boxes and prisms,
+start and goal at random heights) must be ``unreachable`` exactly when their footprints separate
+start and goal, and every path must run from the start to the goal, pass the planner's collision
+certificate and be no shorter than the oracle's 3D lower bound; the fallback alone comes within 1 %
+of it. A fixed seed here (conftest.py derandomises hypothesis); the long randomised runs are
+bench/pockets.py (``--dim 3`` for the lifted scenes).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
+from shapely.geometry import Polygon as ShapelyPolygon
 
 from planner import plan
-from planner.complete.fallback import near_ellipse
+from planner.complete.fallback import ground_track, near_ellipse
 from planner.pipeline import COMPETE_DETOUR
 from planner.result import Status
 from planner.scene import Scene
-from tests.pocket_oracle import SHAPES, connected, pocket_scene, shortest_length
+from planner.shapes import Circle, Polygon
+from tests.pocket_oracle import KINDS, SHAPES, _grown, connected, pocket_scene, shortest_length
+from tests.pocket_oracle3d import circumscribed_polygon, footprint_scene, lower_bound3d, pocket_scene3d
 
 LOWER_BOUND_SLACK = 1e-3  # the oracle's inscribed polygons (16 segments a quarter) lie this close to the arcs
 
@@ -90,3 +99,75 @@ def test_near_ellipse_keeps_the_boxes_a_short_path_may_meet():
     hi = lo + 2.0
     # start (0, 0), goal (10, 0), paths at most 12 long: the ellipse reaches y = +-3.3 and x = -1 .. 11
     assert near_ellipse(lo, hi, (0, 0), (10, 0), 12.0).tolist() == [0, 3]
+
+
+def _check_lifted(data: dict, result, bound: float, complete: bool) -> None:
+    """A lifted pocket's result against the oracle's lower bound (inf: the footprints separate start and goal)."""
+    if bound == float("inf"):
+        assert result.status is Status.UNREACHABLE, (data["name"], result.status, result.reason)
+        assert "different connected components" in result.reason
+        return
+    assert result.ok, (data["name"], result.status, result.reason)  # ok: the path passed the collision check
+    path = np.asarray(result.path, float)
+    assert path.shape[1] == 3
+    assert np.array_equal(path[0], data["start"]) and np.array_equal(path[-1], data["goal"]), data["name"]
+    assert result.length >= bound * (1 - LOWER_BOUND_SLACK), (data["name"], result.length / bound)
+    if complete:
+        assert result.length <= bound * 1.01, (data["name"], result.length / bound)
+
+
+# Every shape with every kind of element (a U shape is three rectangles whatever the kind) once, on top of the drawn examples.
+COMBINATIONS = [(s, k) for s in SHAPES if s != "u" for k in KINDS] + [("u", KINDS[0])]
+
+
+def _every_combination(test):
+    for i, (shape, kind) in enumerate(COMBINATIONS):
+        test = example(1000 + i, shape, kind)(test)
+    return test
+
+
+@settings(max_examples=24, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1), st.sampled_from(SHAPES), st.sampled_from(KINDS))
+@_every_combination
+def test_lifted_pockets_are_unreachable_exactly_when_enclosed(seed, shape, kind):
+    data, foot, by_construction = pocket_scene3d(seed, shape=shape, kind=kind)
+    bound = lower_bound3d(data, foot)
+    assert (bound < float("inf")) == by_construction, data["name"]
+    scene = Scene.from_dict(data)
+    for budget in ({}, {"max_expansions": 2}):  # the search, then the complete fallback alone
+        _check_lifted(data, plan(scene, **budget), bound, complete=bool(budget))
+
+
+def test_lifted_closed_rings_of_every_kind_are_unreachable():
+    for seed, kind in enumerate(KINDS):
+        data, foot, by_construction = pocket_scene3d(seed, shape="closed", kind=kind)
+        assert not by_construction and not connected(foot), data["name"]
+        result = plan(Scene.from_dict(data))
+        assert result.status is Status.UNREACHABLE, (data["name"], result.status, result.reason)
+        assert "different connected components" in result.reason
+
+
+def test_a_lifted_pocket_is_its_footprint_scene_in_ground_track():
+    for seed, kind in enumerate(KINDS):
+        data, foot, _ = pocket_scene3d(seed, shape="ring", kind=kind)
+        track = ground_track(Scene.from_dict(data))
+        assert track is not None and len(track) == len(foot["obstacles"]), data["name"]
+        for wall, o in zip(track, foot["obstacles"]):
+            if o["type"] == "circle":
+                assert isinstance(wall, Circle) and wall.radius == o["radius"]
+            else:  # the same polygon as the oracle's (rectangle or polygon)
+                assert isinstance(wall, Polygon)
+                assert _grown(o, 0.0).symmetric_difference(ShapelyPolygon(wall.points)).area < 1e-9
+
+
+def test_the_circumscribed_polygon_holds_the_ellipse():
+    ellipse = {"type": "ellipse", "center": [3.0, -2.0], "axes": [2.0, 0.7], "yaw": 37.0}
+    poly = Polygon(tuple(map(tuple, circumscribed_polygon(ellipse))))
+    t = np.linspace(0, 2 * np.pi, 2000)
+    yaw = np.radians(ellipse["yaw"])
+    x, y = 2.0 * np.cos(t), 0.7 * np.sin(t)
+    rim = np.column_stack([3 + x * np.cos(yaw) - y * np.sin(yaw), -2 + x * np.sin(yaw) + y * np.cos(yaw)])
+    d = poly.signed_distance(rim)
+    assert d.max() < 0 and d.max() > -1e-3  # inside, and touching it where each edge is tangent
+    scene = footprint_scene(pocket_scene(4, shape="ring", kind="ellipse")[0])
+    assert {o["type"] for o in scene["obstacles"]} == {"polygon"}
