@@ -21,7 +21,7 @@ from px4_fixtures import companion as run_companion
 from pymavlink import mavutil
 
 from companion.files.plans import Plan, save_plan
-from companion.service.replan import PX4_AUTO_LOITER
+from companion.service.replan import PX4_AUTO_LOITER, PX4_AUTO_MISSION
 from companion.sitl import px4_survey, survey
 from companion.sitl.flight import arm
 from companion.sitl.lossy import LossyUdpRelay
@@ -199,6 +199,51 @@ def test_fence_changes_behind_and_round_the_vehicle_on_real_px4(tmp_path):
         assert service.count("uploaded and verified") == uploads, "uploaded in flight"
         assert not modes and mode_name(rec.modes[-1][1]) == "AUTO.MISSION", modes
         assert seqs == sorted(seqs), f"the mission index went back: {seqs}"
+    finally:
+        service.stop()
+        stop(sitl)
+
+
+def test_held_by_the_operator_is_replanned_without_a_mode_change_on_real_px4(tmp_path):
+    """The operator has put the SIH quad in AUTO.LOITER on the lane when a circle appears ahead: the mission
+    is replanned from where it is, the mode stays AUTO.LOITER, the current item is set to the waypoint
+    there; back in AUTO.MISSION it flies round the circle, keeps the margin and finishes."""
+    sitl, service, plan = fly_planned_lane(tmp_path, "quad", "replan")
+    try:
+        gcs, rec = sitl.gcs, Record()
+        assert gcs is not None
+        assert pump(gcs, rec, lambda: rec.east_north[1] > 700 and rec.east_north[0] > 20, 180), rec.east_north
+        main, sub = (PX4_AUTO_LOITER >> 16) & 0xFF, (PX4_AUTO_LOITER >> 24) & 0xFF
+        sitl.command(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub, wait=False)
+        assert pump(gcs, rec, lambda: bool(rec.modes) and rec.modes[-1][1] == PX4_AUTO_LOITER, 10), rec.modes[
+            -3:
+        ]
+        fence = list(plan.fence) + [exclusion_circle(450.0, 750.0, 40.0)]
+        assert upload_fence(gcs, rec, fence)
+        t_fence = time.monotonic()
+        done = pump(gcs, rec, lambda: bool(service.count("replanned in flight from the held position")), 60)
+        pump(gcs, rec, lambda: False, 2.0)
+        modes_after = [mode_name(m) for t, m in rec.modes if t > t_fence]
+        line = next((x for x in service.lines() if "replanned in flight from the held position" in x), "")
+        assert done and line, service.lines()[-20:]
+        resume = int(line.split("resuming at item ", 1)[1].split()[0])
+        current = rec.seqs[-1][1]
+        t_said = (rec.said("replanned in flight", t_fence) or math.nan) - t_fence
+        assert not modes_after, f"the mode changed: {modes_after}"
+        assert current == resume, f"MISSION_CURRENT {current}, the service set {resume}"
+        main, sub = (PX4_AUTO_MISSION >> 16) & 0xFF, (PX4_AUTO_MISSION >> 24) & 0xFF
+        sitl.command(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub, wait=False)
+        flown = pump(gcs, rec, lambda: rec.disarmed_after_flight, 300)
+        clr = clearance(rec, fence)
+        lane_end = lane_end_m(rec)
+        print(
+            f"real PX4 quad in AUTO.LOITER: replanned {t_said:.1f} s after the fence was stored (x{SPEED_FACTOR:g}),"
+            f" mode kept, MISSION_CURRENT {current}; closest approach {clr.least_exclusion_m:.1f} m "
+            f"(margin {MARGIN_M['quad']:g}): {clr.describe()}; lane end passed at {lane_end:.1f} m; finished {flown}"
+        )
+        assert clr.least_exclusion_m >= MARGIN_M["quad"] - 1.0, clr.describe()
+        assert clr.outside_inclusion == 0
+        assert lane_end < 30.0 and flown
     finally:
         service.stop()
         stop(sitl)
