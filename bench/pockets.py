@@ -9,9 +9,9 @@ expansions); the distribution of the path length over the oracle's shortest leng
 and the default's time over the plain search's on the same scenes in the same run.
 
 With ``--dim 3`` the same pockets are lifted to full-height walls and cylinders
-(tests/pocket_oracle3d.py) and the default and the fallback alone are measured the same way, the
-length over the oracle's 3D lower bound sqrt(L^2 + dz^2) (the 3D search has no competitor, so the
-plain search is the default). The CI runs are tests/test_pockets.py.
+(tests/pocket_oracle3d.py) and measured the same way, the length over the oracle's 3D lower bound
+sqrt(L^2 + dz^2) (the competitor there is the visibility graph of the ground track, lifted). The CI
+runs are tests/test_pockets.py.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from tests.pocket_oracle3d import lower_bound3d, pocket_scene3d  # noqa: E402
 
 RUNS = {
     2: {"search": {"compete": False}, "default": {}, "fallback": {"max_expansions": 2}},
-    3: {"default": {}, "fallback": {"max_expansions": 2}},
+    3: {"search": {"compete": False}, "default": {}, "fallback": {"max_expansions": 2}},
 }
 
 

@@ -176,9 +176,9 @@ def plan_subgoal(
 ) -> PlanResult:
     """Best-first search over sub-goal alternatives, then shortcutting.
 
-    In 2D, a path more than `COMPETE_DETOUR` times the straight line meets
-    the visibility graph's path as a competitor (`_compete`; `compete=False`
-    leaves it out).
+    A path more than `COMPETE_DETOUR` times the straight line meets the
+    visibility graph's path as a competitor (`_compete`; 2D scenes and 3D
+    scenes of full-height obstacles; `compete=False` leaves it out).
     """
     t0 = time.perf_counter()
     world = CollisionWorld.from_scene(scene)
@@ -202,7 +202,7 @@ def plan_subgoal(
     raw = found.path
     path = _shorten(world, raw, list(found.keys), margin_for(scene)) if smooth else raw
     won = False
-    if compete and scene.dim == 2:
+    if compete:
         path, won = _compete(scene, world, path, t0 + time_limit_s)
     done = _finish(scene, world, path, "subgoal", t0, found.expansions, subgoals=raw[1:-1])
     return replace(done, extra={**done.extra, "complete_competitor": True}) if won else done

@@ -12,7 +12,8 @@ The same pockets lifted to 3D (tests/pocket_oracle3d.py: full-height cylinders, 
 start and goal at random heights) must be ``unreachable`` exactly when their footprints separate
 start and goal, and every path must run from the start to the goal, pass the planner's collision
 certificate and be no shorter than the oracle's 3D lower bound; the fallback alone comes within 1 %
-of it. A fixed seed here (conftest.py derandomises hypothesis); the long randomised runs are
+of it, and so does the default (the ground track's visibility graph as a competitor) on lifted
+pockets where the plain search does not. A fixed seed here (conftest.py derandomises hypothesis); the long randomised runs are
 bench/pockets.py (``--dim 3`` for the lifted scenes).
 """
 
@@ -114,6 +115,40 @@ def _check_lifted(data: dict, result, bound: float, complete: bool) -> None:
     assert result.length >= bound * (1 - LOWER_BOUND_SLACK), (data["name"], result.length / bound)
     if complete:
         assert result.length <= bound * 1.01, (data["name"], result.length / bound)
+
+
+# Lifted pockets where the plain search came out more than 1 % above the oracle's lower bound
+# (bench/pockets.py --dim 3, seeds 0..199): rings of polygons, a nested ring of rectangles.
+COMPETED_SEEDS_3D = (47, 69, 151)
+
+
+def test_the_ground_track_competitor_brings_the_3d_search_within_one_percent_in_pockets():
+    plain_ratios = []
+    for seed in COMPETED_SEEDS_3D:
+        data, foot, _ = pocket_scene3d(seed)
+        scene = Scene.from_dict(data)
+        bound = lower_bound3d(data, foot)
+        plain = plan(scene, compete=False)
+        best = plan(scene)
+        plain_ratios.append(plain.length / bound)
+        _check_lifted(data, best, bound, complete=True)
+        assert best.length < plain.length and best.extra.get("complete_competitor"), data["name"]
+    assert max(plain_ratios) > 1.01  # the set still holds the scenes the competitor is for
+
+
+def test_no_ground_track_competitor_where_an_obstacle_leaves_room_above():
+    data = {
+        "format": 1,
+        "dim": 3,
+        "bounds": {"min": [0, 0, 0], "max": [20, 20, 10]},
+        "start": [1, 10, 2],
+        "goal": [19, 10, 2],
+        "obstacles": [{"type": "box", "center": [10, 9.5, 2.5], "size": [2, 19, 5]}],
+    }
+    scene = Scene.from_dict(data)
+    assert ground_track(scene) is None
+    result = plan(scene)
+    assert result.ok and not result.extra.get("complete_competitor")
 
 
 # Every shape with every kind of element (a U shape is three rectangles whatever the kind) once, on top of the drawn examples.

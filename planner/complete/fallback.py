@@ -84,31 +84,43 @@ def near_ellipse(boxes_lo: np.ndarray, boxes_hi: np.ndarray, a, b, length: float
 
 
 def competitor(scene, boxes, margin: float, bound: float, deadline: float = math.inf) -> np.ndarray | None:
-    """A path of a 2D scene shorter than `bound`, from the visibility graph of the free space, or None.
+    """A path shorter than `bound`, from the visibility graph of the free space, or None.
 
+    For a 2D scene, and for a 3D scene that is its ground track (every
+    obstacle full-height, `ground_track`): there the 2D path must be shorter
+    than sqrt(bound^2 - dz^2) and is lifted as in `complete_fallback`.
     `boxes` are the obstacles' axis-aligned boxes grown by the margin, (lo,
-    hi) as (n, 2) arrays. Only the obstacles whose box meets the ellipse of
+    hi) as (n, d) arrays. Only the obstacles whose box meets the ellipse of
     every path no longer than `bound` are polygonised (see `near_ellipse`):
     the shortest path avoiding them is the shortest path of the scene when
-    it is shorter than `bound`. None when shapely is missing, more than
-    `COMPETE_MAX_OBSTACLES` obstacles lie in the ellipse, no shorter path
-    exists in the polygonised free space, or the deadline comes first.
+    it is shorter than `bound`. None when shapely is missing, the 3D scene
+    is not its ground track, more than `COMPETE_MAX_OBSTACLES` obstacles lie
+    in the ellipse, no shorter path exists in the polygonised free space, or
+    the deadline comes first.
     """
-    if not available() or scene.dim != 2:
+    obstacles = list(scene.obstacles) if scene.dim == 2 else ground_track(scene)
+    if obstacles is None or not available():
         return None
-    near = near_ellipse(boxes[0], boxes[1], scene.start, scene.goal, bound)
+    dz = float(scene.goal[2] - scene.start[2]) if scene.dim == 3 else 0.0
+    if bound * bound <= dz * dz:
+        return None
+    bound2d = math.sqrt(bound * bound - dz * dz)
+    near = near_ellipse(boxes[0][:, :2], boxes[1][:, :2], scene.start, scene.goal, bound2d)
     if len(near) > COMPETE_MAX_OBSTACLES:
         return None
     c = scene.vehicle.clearance
-    return shortest_free2d(
-        [scene.obstacles[i] for i in near.tolist()],
+    path = shortest_free2d(
+        [obstacles[i] for i in near.tolist()],
         c,
         margin - c,
         scene.bounds.lo,
         scene.bounds.hi,
         scene.start,
         scene.goal,
-        bound,
+        bound2d,
         deadline,
         COMPETE_SIDES,
     )
+    if path is None or scene.dim == 2:
+        return path
+    return _lift(path, float(scene.start[2]), float(scene.goal[2]))
