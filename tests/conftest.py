@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, settings
 
 # Hypothesis profiles: "ci" (the default) is derandomized, so every run draws the same examples
 # and a test that passes once passes every time; "dev" draws fresh examples
-# (HYPOTHESIS_PROFILE=dev). Long randomised runs live in bench/ (e.g. bench/fuzz_inputs.py).
+# (HYPOTHESIS_PROFILE=dev). Long randomised runs live in bench/ (bench/hygiene.py, bench/pockets.py).
 settings.register_profile(
     "ci", derandomize=True, deadline=None, print_blob=True, suppress_health_check=[HealthCheck.too_slow]
 )
