@@ -47,22 +47,29 @@ def planned_clearance(plan_path: Path) -> float:
     return track_clearance(world, np.array(dense)).least_exclusion_m
 
 
-def tightest_turn_m(flight: Flight, cruise_fraction: float = 0.8) -> float:
-    """The smallest radius speed / heading rate held over 2 s at cruise speed (the R1 the autopilot flies)."""
-    tr = flight.track[flight.track[:, 3] > 5.0]
+def tightest_turn(flight: Flight, cruise_fraction: float = 0.8) -> tuple[float, int | None]:
+    """The smallest radius speed / heading rate held over 2 s at cruise speed (the R1 the autopilot flies),
+    and the row of `flight.track` (above 5 m) where that turn starts (None when no turn was held)."""
+    rows = np.flatnonzero(flight.track[:, 3] > 5.0)
+    tr = flight.track[rows]
     speed = np.hypot(tr[:, 4], tr[:, 5])
-    cruise = np.median(speed)
+    cruise = np.median(speed) if len(tr) else 0.0
     heading = np.unwrap(np.arctan2(tr[:, 5], tr[:, 4]))
     t = tr[:, 0]
-    radii = []
+    best: tuple[float, int | None] = (float("inf"), None)
     for i in range(len(tr)):
         j = np.searchsorted(t, t[i] + 2.0)
         if j >= len(tr) or speed[i:j].min() < cruise_fraction * cruise:
             continue
         rate = abs(heading[j] - heading[i]) / (t[j] - t[i])
         if rate > 1e-3:
-            radii.append(speed[i:j].mean() / rate)
-    return float(min(radii)) if radii else float("inf")
+            best = min(best, (float(speed[i:j].mean() / rate), int(rows[i])), key=lambda b: b[0])
+    return best
+
+
+def tightest_turn_m(flight: Flight, cruise_fraction: float = 0.8) -> float:
+    """The radius of `tightest_turn`."""
+    return tightest_turn(flight, cruise_fraction)[0]
 
 
 def fly(vehicle: str, speedup: float | None, save: Path | None = None) -> None:

@@ -31,7 +31,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sitl_tests"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from ardupilot_flight import planned_clearance, tightest_turn_m  # noqa: E402
+from ardupilot_flight import planned_clearance, tightest_turn  # noqa: E402
 from px4_fixtures import MARGIN_M, clearance_of, companion, start_sitl, write_survey  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 
@@ -109,7 +109,7 @@ def survey_flight(vehicle: str) -> None:
         print(f"- plan-once: {line.split('geoplan.service: ')[-1]} ({plan_s:.1f} s wall, CLI included)")
         print(f"- limits: {limits.describe()}; acceptance NAV_ACC_RAD {params.get('NAV_ACC_RAD')} m")
         print(f"- planned closest approach {planned:.1f} m; flown: {c.describe()}")
-        print(f"- tightest turn flown {tightest_turn_m(flight):.1f} m (R1 {limits.r1_m:.1f} m)")
+        print(f"- tightest turn flown {_where_turned(flight)} (R1 {limits.r1_m:.1f} m)")
         print(
             f"- completed {flight.completed}; {flight.sim_s:.0f} s simulated in {flight.wall_s:.0f} s wall "
             f"({flight.sim_s / max(flight.wall_s, 1e-9):.1f}x)"
@@ -160,6 +160,16 @@ def corners_plan(vehicle: str) -> tuple[Plan, list[np.ndarray]]:
         items.append(MissionItem(0, M.MAV_CMD_NAV_RETURN_TO_LAUNCH, 2))
     items = [it.with_seq(i) for i, it in enumerate(items)]
     return Plan(home=home, mission=items), pts
+
+
+def _where_turned(flight) -> str:
+    """The tightest turn held 2 s at cruise, with where and when it began (east, north, up from home)."""
+    radius, row = tightest_turn(flight)
+    if row is None:
+        return "none held 2 s at cruise speed"
+    t, lat, lon, alt = flight.track[row, :4]
+    e, n, _ = to_enu([(lat, lon, alt + survey.HOME.alt_m)], survey.HOME)[0]
+    return f"{radius:.1f} m, from ({e:.0f} E, {n:.0f} N) at {alt:.0f} m, {t - flight.track[0, 0]:.0f} s into the flight"
 
 
 def corner_figures(track_enu: np.ndarray, t: np.ndarray, pts: list[np.ndarray]) -> list[tuple[float, ...]]:
