@@ -22,6 +22,13 @@ class _Interrupted(BaseException):
 
 
 def _stop_while_loading(signum: int, frame: object) -> None:
+    """Raise `_Interrupted`, unless the signal landed in a weakref callback of the import system (its
+    exception would be printed as "Exception ignored" and lost): then raise it 5 ms later, from SIGALRM."""
+    code = getattr(frame, "f_code", None)
+    if code is not None and code.co_name == "cb" and "importlib" in code.co_filename:
+        signal.signal(signal.SIGALRM, lambda _s, f: _stop_while_loading(signum, f))
+        signal.setitimer(signal.ITIMER_REAL, 0.005)
+        return
     raise _Interrupted(signum)
 
 
