@@ -74,14 +74,31 @@ def fly_planned_lane(
         )
         assert service.wait_for("uploaded and verified"), "".join(service.lines())
         sitl.request_streams(10.0)
-        assert arm(sitl, wall_timeout_s=30.0, pause_s=0.3)
-        assert sitl.command(M.MAV_CMD_MISSION_START, 0, 0) == M.MAV_RESULT_ACCEPTED
+        assert take_off(sitl), "the vehicle never left the ground"
     except BaseException:
         if service is not None:
             service.stop()
         stop(sitl)
         raise
     return sitl, service, plan
+
+
+def take_off(sitl: Px4Sitl, attempts: int = 3, wall_s: float = 30.0) -> bool:
+    """Arm and MISSION_START until the vehicle climbs past 2 m. Just after start-up SIH sometimes arms,
+    reports "Landing detected" and disarms at once (preflight: no compass data yet): then again."""
+    gcs = sitl.gcs
+    assert gcs is not None
+    for _ in range(attempts):
+        if not arm(sitl, wall_timeout_s=30.0, pause_s=0.3):
+            continue
+        if sitl.command(M.MAV_CMD_MISSION_START, 0, 0) != M.MAV_RESULT_ACCEPTED:
+            continue
+        deadline = time.monotonic() + wall_s
+        while time.monotonic() < deadline:
+            msg = gcs.recv(["GLOBAL_POSITION_INT"], 1.0)
+            if msg is not None and msg.relative_alt > 2000:
+                return True
+    return False
 
 
 def stop(sitl: Px4Sitl) -> None:
