@@ -2,53 +2,28 @@
 
 The modules take about a second to load, and SIGINT (or SIGTERM) while they do would print a
 KeyboardInterrupt traceback from whichever import it hit. `main` installs its handlers before it
-imports anything of the companion's; `companion.cli.main` then puts the usual handling back, and
+imports anything of the companion's (the handlers are the planner's, `planner.launch`); `companion.cli.main` then puts the usual handling back, and
 an interrupt that still escapes it (parsing the arguments, printing --help) is caught here too.
 Exit status 130 for SIGINT, 143 for SIGTERM, with one line on stderr.
 """
 
 from __future__ import annotations
 
-import os
 import signal
 
-
-class _Interrupted(BaseException):
-    """A signal while loading: a BaseException, so no `except Exception` in an import swallows it."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signum)
-        self.signum = signum
-
-
-def _stop_while_loading(signum: int, frame: object) -> None:
-    """Raise `_Interrupted`, unless the signal landed in a weakref callback of the import system (its
-    exception would be printed as "Exception ignored" and lost): then raise it 5 ms later, from SIGALRM."""
-    code = getattr(frame, "f_code", None)
-    if code is not None and code.co_name == "cb" and "importlib" in code.co_filename:
-        signal.signal(signal.SIGALRM, lambda _s, f: _stop_while_loading(signum, f))
-        signal.setitimer(signal.ITIMER_REAL, 0.005)
-        return
-    raise _Interrupted(signum)
-
-
-def _quiet_exit(signum: int) -> int:
-    """One line on stderr (written directly: a print could be the call the signal interrupted)."""
-    word = "interrupted" if signum == signal.SIGINT else "terminated"
-    os.write(2, f"companion: {word}\n".encode())
-    return 128 + signum
+from planner.launch import Interrupted, quiet_exit, stop_while_loading
 
 
 def main() -> int:
-    signal.signal(signal.SIGINT, _stop_while_loading)
-    signal.signal(signal.SIGTERM, _stop_while_loading)
+    signal.signal(signal.SIGINT, stop_while_loading)
+    signal.signal(signal.SIGTERM, stop_while_loading)
     try:
         from companion.cli.main import main as cli_main
 
         return cli_main()
-    except _Interrupted as exc:
-        return _quiet_exit(exc.signum)
+    except Interrupted as exc:
+        return quiet_exit(exc.signum, "companion")
     except KeyboardInterrupt:
-        return _quiet_exit(signal.SIGINT)
+        return quiet_exit(signal.SIGINT, "companion")
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the process is ending: a late Ctrl-C is no traceback

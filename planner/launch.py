@@ -13,7 +13,7 @@ import os
 import signal
 
 
-class _Interrupted(BaseException):
+class Interrupted(BaseException):
     """A signal while loading: a BaseException, so no `except Exception` in an import swallows it."""
 
     def __init__(self, signum: int) -> None:
@@ -21,36 +21,36 @@ class _Interrupted(BaseException):
         self.signum = signum
 
 
-def _stop_while_loading(signum: int, frame: object) -> None:
-    """Raise `_Interrupted`, unless the signal landed in a weakref callback of the import system (its
+def stop_while_loading(signum: int, frame: object) -> None:
+    """Raise `Interrupted`, unless the signal landed in a weakref callback of the import system (its
     exception would be printed as "Exception ignored" and lost): then raise it 5 ms later, from SIGALRM."""
     code = getattr(frame, "f_code", None)
     if code is not None and code.co_name == "cb" and "importlib" in code.co_filename:
-        signal.signal(signal.SIGALRM, lambda _s, f: _stop_while_loading(signum, f))
+        signal.signal(signal.SIGALRM, lambda _s, f: stop_while_loading(signum, f))
         signal.setitimer(signal.ITIMER_REAL, 0.005)
         return
-    raise _Interrupted(signum)
+    raise Interrupted(signum)
 
 
-def _quiet_exit(signum: int) -> int:
+def quiet_exit(signum: int, prog: str = "planner") -> int:
     """One line on stderr (written directly: a print could be the call the signal interrupted)."""
     word = "interrupted" if signum == signal.SIGINT else "terminated"
-    os.write(2, f"planner: {word}\n".encode())
+    os.write(2, f"{prog}: {word}\n".encode())
     return 128 + signum
 
 
 def main() -> int:
-    signal.signal(signal.SIGINT, _stop_while_loading)
-    signal.signal(signal.SIGTERM, _stop_while_loading)
+    signal.signal(signal.SIGINT, stop_while_loading)
+    signal.signal(signal.SIGTERM, stop_while_loading)
     try:
         from planner.cli import main as cli_main
 
         signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         return cli_main()
-    except _Interrupted as exc:
-        return _quiet_exit(exc.signum)
+    except Interrupted as exc:
+        return quiet_exit(exc.signum)
     except KeyboardInterrupt:
-        return _quiet_exit(signal.SIGINT)
+        return quiet_exit(signal.SIGINT)
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the process is ending: a late Ctrl-C is no traceback
