@@ -148,6 +148,14 @@ async def ground_station_for() -> AsyncIterator:
 # ---------------------------------------------------------------- independent geometry checks
 
 
+async def polls_done(service, n: int, timeout_s: float = 30.0) -> None:
+    """Wait until `n` more watch polls have finished (the counter counts polls begun)."""
+    target = service.memory.polls + n + 1
+    async with asyncio.timeout(timeout_s):
+        while service.memory.polls < target:
+            await asyncio.sleep(0.02)
+
+
 def polyline_enu(items: list[MissionItem], home) -> list[tuple[int, tuple[float, float, float]]]:
     """(seq, ENU point) of every position item, home first, with the sim's own conversion."""
     from companion.sim.kinematics import mission_targets

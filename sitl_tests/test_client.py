@@ -131,7 +131,7 @@ async def test_mission_current_ids_change_with_the_plan(vehicle, sim):
 async def test_statustext_both_ways(vehicle, sim):
     texts = vehicle.telemetry.statustexts()
     first = asyncio.ensure_future(texts.__anext__())
-    await asyncio.sleep(0.05)
+    await asyncio.sleep(0)  # the iterator subscribes on its first step
     sim.send_statustext("Fence breached")
     got = await asyncio.wait_for(first, 2.0)
     assert got.text == "Fence breached" and got.system_id == 1

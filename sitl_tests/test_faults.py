@@ -172,7 +172,7 @@ async def test_silent_link_mid_download_times_out(start_sim, connect_to):
 async def test_cancelled_upload_leaves_nothing_running(start_sim, connect_to):
     sim = await start_sim(_sim_config(9))
     conn = await connect_to(sim)
-    sim.faults.go_silent(0.4)  # let the count reach nobody, then cancel mid-retry
+    sim.faults.go_silent(30.0)  # let the count reach nobody, then cancel mid-retry
     before = set(asyncio.all_tasks())
     task = asyncio.create_task(conn.mission.upload(pf.mission(sim.home, 20)))
     await asyncio.sleep(0.2)
@@ -181,7 +181,7 @@ async def test_cancelled_upload_leaves_nothing_running(start_sim, connect_to):
         await task
     assert set(asyncio.all_tasks()) - before == set()
     assert not conn.link._subscriptions - {s for s in conn.link._subscriptions if s.types == frozenset()}
-    await asyncio.sleep(0.5)
+    sim.faults.speak()
     # the link works again and a new transfer goes through
     items = pf.mission(sim.home, 6)
     await conn.mission.upload(items)

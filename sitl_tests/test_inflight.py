@@ -16,7 +16,14 @@ from dataclasses import replace
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
-from service_fixtures import demo_plan, fast_config, free_udp_port, ground_station_for, polyline_enu  # noqa: F401
+from service_fixtures import (  # noqa: F401
+    demo_plan,
+    fast_config,
+    free_udp_port,
+    ground_station_for,
+    polls_done,
+    polyline_enu,
+)
 from shapely.geometry import LineString, Point
 
 from companion.geo.geodesy import enu_to_geodetic, horizontal_to_enu
@@ -144,7 +151,7 @@ async def test_defer_uploads_nothing_in_flight_and_replans_once_landed(flight: F
     assert deferred.report.severity == report.WARNING
     assert deferred.report.text == "geoplan: fence changed in flight: replan deferred until landed/disarmed"
     await wait_for(lambda: any("deferred until landed" in t for _, _, t in f.texts), 5)
-    await asyncio.sleep(3.0)  # several polls while still flying: nothing more happens
+    await polls_done(service, 8)  # several polls while still flying: nothing more happens
     assert len(service.passes) == 2, [p.report.log for p in service.passes]
     assert sim.mission == before, "the mission was touched in flight"
     assert len(sim.flight.restarts) == restarts, "the current command was restarted"
@@ -182,7 +189,7 @@ async def test_refuse_uploads_nothing_while_armed_and_waits_for_the_operator(fli
     await wait_for(lambda: any("while armed" in t for _, _, t in f.texts), 5)
     sim.flight.land_here()
     assert sim.flight.disarm() == mavlink.MAV_RESULT_ACCEPTED
-    await asyncio.sleep(3.0)
+    await polls_done(service, 8)
     assert len(service.passes) == 2, "refuse replanned by itself"
     assert sim.mission == before
 

@@ -4,6 +4,7 @@ to the ground station (STATUSTEXT) and to the log."""
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 from dataclasses import replace
 
@@ -125,8 +126,14 @@ async def test_refused_nothing_uploaded_reason_reported(case, tmp_path, caplog):
     try:
         with caplog.at_level(logging.INFO, logger="geoplan"):
             result = await plan_once(fast_config(f"udpout:127.0.0.1:{sim.address[1]}", tmp_path / "b"))
-        await asyncio.sleep(0.3)  # let the sim read the last STATUSTEXT chunks
-        statustext = "".join(t.rstrip("\x00") for t in texts)
+
+        def statustext() -> str:
+            return "".join(t.rstrip("\x00") for t in texts)
+
+        with contextlib.suppress(TimeoutError):  # until the sim has read the chunk that names the rule
+            async with asyncio.timeout(5.0):
+                while why not in statustext():
+                    await asyncio.sleep(0.02)
     finally:
         await sim.stop()
     assert result.status is PassStatus.REFUSED, result.report.log
@@ -134,6 +141,6 @@ async def test_refused_nothing_uploaded_reason_reported(case, tmp_path, caplog):
     assert why in result.report.log
     assert not [e for e in sim.missions.events if e[0] == "upload_started" and e[1] == MISSION]
     assert len(sim.mission) == len(before) and all(a.same_as(b) for a, b in zip(before, sim.mission))
-    assert statustext.startswith("geoplan: not planned:"), statustext
-    assert why in statustext, statustext
+    assert statustext().startswith("geoplan: not planned:"), statustext()
+    assert why in statustext(), statustext()
     assert any(why in r.getMessage() and r.levelno == logging.WARNING for r in caplog.records)

@@ -111,10 +111,15 @@ async def test_a_fence_change_is_not_lost_after_a_failed_read(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "signum,after_s", [(signal.SIGINT, 0.8), (signal.SIGTERM, 2.5), (signal.SIGINT, 6.0)]
+    "signum,after_line",
+    [
+        (signal.SIGINT, "connected on"),
+        (signal.SIGTERM, "vehicle: "),
+        (signal.SIGINT, "uploaded and verified"),
+    ],
 )
-async def test_companion_run_stops_within_2_s_of_a_signal(tmp_path, signum, after_s):
-    """At 0.8 s (connecting, reading), 2.5 s (planning, uploading) and 6 s (watching)."""
+async def test_companion_run_stops_within_2_s_of_a_signal(tmp_path, signum, after_line):
+    """Signalled once its log says it is reading, planning and uploading, or watching."""
     sim = await _sim_with_demo()
     try:
         proc = await asyncio.create_subprocess_exec(
@@ -123,11 +128,17 @@ async def test_companion_run_stops_within_2_s_of_a_signal(tmp_path, signum, afte
             stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.PIPE, cwd=tmp_path,
             env={**os.environ, "PYTHONUNBUFFERED": "1"},
         )  # fmt: skip
-        await asyncio.sleep(after_s)
+        seen = bytearray()
+        async with asyncio.timeout(60):
+            while after_line.encode() not in seen:
+                line = await proc.stderr.readline()
+                assert line, seen.decode()[-2000:]  # ended before the phase
+                seen.extend(line)
         assert proc.returncode is None
         t0 = time.monotonic()
         proc.send_signal(signum)
-        _, err = await asyncio.wait_for(proc.communicate(), 10)
+        _, rest = await asyncio.wait_for(proc.communicate(), 10)
+        err = bytes(seen) + rest
         took = time.monotonic() - t0
         # 0: stopped by the service's handler; 128 + signal: while Python was still loading the
         # modules (companion/__main__.py), before there was anything to stop: a clean stop as well

@@ -6,7 +6,14 @@ import asyncio
 from dataclasses import replace
 
 import pytest
-from service_fixtures import demo_plan, fast_config, free_udp_port, ground_station_for, polyline_enu  # noqa: F401
+from service_fixtures import (  # noqa: F401
+    demo_plan,
+    fast_config,
+    free_udp_port,
+    ground_station_for,
+    polls_done,
+    polyline_enu,
+)
 from shapely.geometry import LineString, Point
 
 from companion.geo.geodesy import horizontal_to_enu
@@ -38,7 +45,7 @@ async def test_fence_change_replans_once_own_upload_never(use_plan_ids, tmp_path
         task = asyncio.create_task(service.run(stop))
         await wait_for(lambda: len(service.passes) == 1)
         assert service.passes[0].status is PassStatus.UPLOADED
-        await asyncio.sleep(8 * cfg.watch.poll_interval_s)  # several polls, full checks included
+        await polls_done(service, 8)  # full checks included
         assert len(service.passes) == 1, "the service replanned its own upload"
 
         # The operator adds a circle on the first survey lane (y = 200 m, x 200..1400 m).
@@ -56,7 +63,7 @@ async def test_fence_change_replans_once_own_upload_never(use_plan_ids, tmp_path
         new_fence = list(plan.fence) + [circle]
         await gs.upload_fence(new_fence)
         await wait_for(lambda: len(service.passes) == 2)
-        await asyncio.sleep(8 * cfg.watch.poll_interval_s)
+        await polls_done(service, 8)
         assert len(service.passes) == 2, [p.report.log for p in service.passes]
         second = service.passes[1]
         assert second.status is PassStatus.UPLOADED, second.report.log

@@ -23,6 +23,16 @@ async def wait_for(cond, timeout_s: float = 20.0) -> None:
             await asyncio.sleep(0.05)
 
 
+async def state_when(conn, ok, timeout_s: float = 10.0):
+    """The flight state once `ok` holds for it (EXTENDED_SYS_STATE comes at 1 Hz), or the last one read."""
+    deadline = asyncio.get_running_loop().time() + timeout_s
+    while True:
+        state = await read_flight_state(conn)
+        if ok(state) or asyncio.get_running_loop().time() > deadline:
+            return state
+        await asyncio.sleep(0.1)
+
+
 async def command(conn, cmd: int, *params: float) -> None:
     ap = conn.autopilot
     await command_long(conn.link, (ap.system_id, ap.component_id), cmd, params, timeout_s=0.5, retries=3)
@@ -40,17 +50,20 @@ async def copter(start_sim):
 
 async def test_arm_start_set_current_and_disarm(copter: SimVehicle, connect_to):
     conn = await connect_to(copter)
-    await asyncio.sleep(1.2)  # EXTENDED_SYS_STATE comes at 1 Hz
-    state = await read_flight_state(conn)
-    assert (state.armed, state.mode, state.landed) == (False, "STABILIZE", Landed.ON_GROUND)
+    expected = (False, "STABILIZE", Landed.ON_GROUND)
+    state = await state_when(conn, lambda s: (s.armed, s.mode, s.landed) == expected)
+    assert (state.armed, state.mode, state.landed) == expected
 
     await command(conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     await command(conn, mavlink.MAV_CMD_MISSION_START, 0, 0)
     await wait_for(lambda: copter.current_seq >= 3 and copter.state.up_m > 50)
-    await asyncio.sleep(1.2)
-    state = await read_flight_state(conn)
-    assert state.armed and state.auto and state.mode == "AUTO" and state.airborne
-    assert state.landed is Landed.IN_AIR and state.mission is not None and state.mission.seq >= 3
+
+    def flying(s) -> bool:
+        up = s.armed and s.auto and s.mode == "AUTO" and s.airborne and s.landed is Landed.IN_AIR
+        return up and s.mission is not None and s.mission.seq >= 3
+
+    state = await state_when(conn, flying)
+    assert flying(state), state
 
     await command(conn, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, 7)
     await wait_for(lambda: copter.flight.restarts[-1][1] == 7, 5)
@@ -60,12 +73,10 @@ async def test_arm_start_set_current_and_disarm(copter: SimVehicle, connect_to):
     with pytest.raises(CommandError):  # not in the air
         await command(conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0)
     await command(conn, mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 5)  # LOITER
-    await asyncio.sleep(1.2)
-    state = await read_flight_state(conn)
+    state = await state_when(conn, lambda s: s.mode == "LOITER" and s.armed)
     assert state.mode == "LOITER" and state.armed and not copter.auto
     await command(conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, FORCE_DISARM)
-    await asyncio.sleep(1.2)
-    state = await read_flight_state(conn)
+    state = await state_when(conn, lambda s: not s.armed and s.landed is Landed.ON_GROUND)
     assert not state.armed and state.landed is Landed.ON_GROUND
 
 

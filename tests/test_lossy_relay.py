@@ -52,7 +52,9 @@ def test_relay_drops_about_the_asked_share_of_frames_and_passes_the_rest_whole()
     with socket.create_connection(("127.0.0.1", relay.port)) as client:
         for f in sent:
             client.sendall(f)
-        time.sleep(0.5)
+        deadline = time.monotonic() + 10.0
+        while relay.dropped + relay.passed < len(sent) and time.monotonic() < deadline:
+            time.sleep(0.01)
     t.join(5)
     relay.stop()
     server.close()

@@ -155,6 +155,15 @@ async def test_close_is_idempotent_and_stops_delivery(pty_pair):
     transport.close()
     transport.close()
     transport.send(b"ignored after close")
-    os.write(master, b"late")
-    await asyncio.sleep(0.05)
+    # A second transport on the same port sees the late bytes: once it has them, the first had its chance.
+    second = await open_transport(parse_url(f"{path},57600"))
+    later: list[bytes] = []
+    second.receiver = later.append
+    try:
+        os.write(master, b"late")
+        async with asyncio.timeout(3):
+            while b"".join(later) != b"late":
+                await asyncio.sleep(0.01)
+    finally:
+        second.close()
     assert b"".join(got) == b"\xfd\x00"
