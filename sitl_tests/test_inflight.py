@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+import re
 import time
 from dataclasses import replace
 
@@ -61,6 +62,7 @@ class Flight:
     def __init__(self, sim: SimVehicle, service: Service, gs, task: asyncio.Task, stop: asyncio.Event):
         self.sim, self.service, self.gs, self.task, self.stop = sim, service, gs, task, stop
         self.texts: list[tuple[float, int, str]] = []
+        self.where: list[tuple[float, float, int]] = []  # east, north, current item when each text came
         assert sim.link is not None
         sim.link.add_listener(self._on_message)
 
@@ -78,6 +80,7 @@ class Flight:
         if chunk_id:
             self._chunks[chunk_id] = len(self.texts)
         self.texts.append((time.monotonic(), int(msg.severity), text))
+        self.where.append((self.sim.state.east_m, self.sim.state.north_m, self.sim.current_seq))
 
 
 @pytest.fixture
@@ -95,7 +98,8 @@ async def flight(tmp_path, ground_station_for, request):
         await gs.upload_fence(plan.fence)
         await gs.upload_mission(plan.mission)
         cfg = fast_config(f"udpout:127.0.0.1:{sim.address[1]}", tmp_path / "backups")
-        cfg = replace(cfg, inflight=replace(cfg.inflight, policy=policy))
+        if policy is not None:  # None: the default configuration
+            cfg = replace(cfg, inflight=replace(cfg.inflight, policy=policy))
         service = Service(cfg)
         task = asyncio.create_task(service.run(stop))
         await wait_for(lambda: len(service.passes) == 1)
@@ -119,6 +123,16 @@ def mid_leg(sim: SimVehicle, clear_m: float) -> bool:
     if k is None or k == 0:
         return False
     return all(math.dist(here, pts[j][1][:2]) > clear_m for j in (k - 1, k))
+
+
+def along_route_to(mission, seq: int, here, zone: MissionItem, home, margin_m: float) -> float:
+    """Metres along the route from `here` through the mission's waypoints from `seq` on to the first point
+    within `margin_m` of the circle `zone` (shapely: a check independent of the service's)."""
+    pts = [here] + [p[:2] for s, p in polyline_enu(mission, home) if s >= seq]
+    route = LineString(pts)
+    e, n = horizontal_to_enu(zone.lat_deg, zone.lon_deg, home)
+    near = route.intersection(Point(float(e), float(n)).buffer(zone.params[0] + margin_m, quad_segs=128))
+    return min(route.project(Point(c)) for g in getattr(near, "geoms", [near]) for c in g.coords)
 
 
 def operator_item(plan, seq: int) -> MissionItem:
@@ -151,6 +165,17 @@ async def test_defer_uploads_nothing_in_flight_and_replans_once_landed(flight: F
     assert deferred.report.severity == report.WARNING
     assert deferred.report.text == "geoplan: fence changed in flight: replan deferred until landed/disarmed"
     await wait_for(lambda: any("deferred until landed" in t for _, _, t in f.texts), 5)
+    # the circle lies on the route ahead: a CRITICAL names it, the distance along the route within 30 m
+    # of shapely's (the vehicle flies 50 m/s of simulated time while the warning is on its way)
+    await wait_for(lambda: any("ZONE AHEAD" in t for _, _, t in f.texts), 5)
+    k = next(i for i, (_, _, t) in enumerate(f.texts) if "ZONE AHEAD" in t)
+    said = re.fullmatch(r"geoplan: ZONE AHEAD circle seq (\d+): (\d+) m, (\d+) s", f.texts[k][2])
+    assert said and f.texts[k][1] == report.CRITICAL, f.texts[k]
+    assert int(said[1]) == len(plan.fence)  # the new circle's fence item
+    east, north, seq = f.where[k]
+    expected = along_route_to(sim.mission, seq, (east, north), zone, plan.home, 5.0)
+    print(f"defer: ZONE AHEAD said {said[2]} m, {said[3]} s; shapely {expected:.0f} m")
+    assert abs(int(said[2]) - expected) < 30.0, (f.texts[k], expected)
     await polls_done(service, 8)  # several polls while still flying: nothing more happens
     assert len(service.passes) == 2, [p.report.log for p in service.passes]
     assert sim.mission == before, "the mission was touched in flight"
@@ -217,11 +242,11 @@ async def test_vehicle_inside_a_zone_margin_gets_no_upload_and_a_critical_status
     assert sim.mission == before
 
 
-@pytest.mark.parametrize("flight", ["replan"], indirect=True)
+@pytest.mark.parametrize("flight", [None], indirect=True, ids=["default-config"])
 async def test_replan_goes_round_a_new_zone_across_the_current_leg_and_resumes(flight: Flight):
-    """A circle appears on the lane being flown, 240 m or more ahead: hold (BRAKE), replan from the held
-    position, upload, set the current item, AUTO again; the track keeps the margin and reaches the
-    lane's end (the operator's item 5)."""
+    """With no `[inflight]` configuration, a circle appears on the lane being flown, 240 m or more ahead:
+    hold (BRAKE), replan from the held position, upload, set the current item, AUTO again; the track keeps
+    the margin and reaches the lane's end (the operator's item 5)."""
     f, plan = flight, demo_plan()
     sim, service = f.sim, f.service
     sim.flight.time_scale = 10.0

@@ -87,7 +87,7 @@ def test_armed_inside_a_zone_or_its_margin_is_critical(policy, where):
 
 
 def test_config_policy():
-    assert config_from_dict({}).inflight.policy == "defer"
+    assert config_from_dict({}).inflight.policy == "replan"  # a zone ahead is avoided by default
     assert config_from_dict({"inflight": {"policy": "refuse"}}).inflight.policy == "refuse"
     with pytest.raises(ConfigError, match="inflight.policy"):
         config_from_dict({"inflight": {"policy": "fly-on"}})

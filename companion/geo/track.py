@@ -59,6 +59,21 @@ def polygon_signed_distances(vertices: np.ndarray, points: np.ndarray) -> np.nda
     return np.where(inside, -dist, dist)
 
 
+def zone_distances(world: FenceWorld, points_enu: np.ndarray) -> np.ndarray:
+    """Zones x points: each point's signed distance to each zone's boundary, < 0 on the wrong side
+    (inside an exclusion zone, outside an inclusion zone)."""
+    pts = np.asarray(points_enu, dtype=float).reshape(-1, np.shape(points_enu)[-1])[:, :2]
+    out = np.empty((len(world.zones), len(pts)))
+    for i, zone in enumerate(world.zones):
+        if zone.kind == "circle":
+            (cx, cy), radius = zone.circle
+            d = np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - radius
+        else:
+            d = polygon_signed_distances(np.asarray(zone.vertices_m), pts)
+        out[i] = -d if zone.inclusion else d  # an inclusion zone: the distance to its boundary from inside
+    return out
+
+
 def track_clearance(world: FenceWorld, track_enu: np.ndarray) -> TrackClearance:
     """Closest approach of `track_enu` (N x 2 or N x 3, east/north metres) to every zone of `world`."""
     pts = np.asarray(track_enu, dtype=float)[:, :2]
@@ -66,14 +81,8 @@ def track_clearance(world: FenceWorld, track_enu: np.ndarray) -> TrackClearance:
     outside = 0
     if not len(pts):
         return TrackClearance((), 0)
-    for i, zone in enumerate(world.zones):
-        if zone.kind == "circle":
-            (cx, cy), radius = zone.circle
-            d = np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - radius
-        else:
-            d = polygon_signed_distances(np.asarray(zone.vertices_m), pts)
+    for i, (zone, d) in enumerate(zip(world.zones, zone_distances(world, pts))):
         if zone.inclusion:
-            d = -d  # distance to the boundary from inside
             outside += int((d < 0).sum())
         k = int(np.argmin(d))
         zones.append(

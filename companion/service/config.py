@@ -20,7 +20,7 @@ every field is in docs/deploy.md.
     dir = "/var/lib/geoplan/backups"
 
     [inflight]
-    policy = "defer"              # or "refuse"
+    policy = "replan"             # or "defer", "refuse"
 """
 
 from __future__ import annotations
@@ -83,7 +83,7 @@ class WatchConfig:
 class InflightConfig:
     """What a change while the vehicle flies does (companion.service.inflight, docs/deploy.md "In flight")."""
 
-    policy: str = "defer"  # "defer": replan once landed; "refuse": never while armed; "replan": in flight
+    policy: str = "replan"  # "replan": round a new zone, from where it flies; "defer": once landed; "refuse"
 
 
 @dataclass(frozen=True)

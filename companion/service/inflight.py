@@ -5,13 +5,21 @@ Decided just before every upload from a fresh `FlightState` (docs/deploy.md, "In
 - a vehicle that is armed inside a fence zone or within its margin: no upload
   under any policy, a CRITICAL STATUSTEXT naming the zone; the autopilot's own
   fence action (FENCE_ACTION) stays in charge;
-- "defer" (the default): while the vehicle is airborne (armed, and not known
-  to be on the ground) nothing is uploaded, a WARNING says so, and the
-  service replans by itself once the vehicle is disarmed or landed;
+- "replan" (the default): a new fence that puts a zone on the route ahead of
+  a vehicle flying the service's plan (ArduCopter, ArduPlane, PX4; in the
+  mission mode or the autopilot's loiter hold) is avoided: the vehicle is held
+  and replanned from where it is (`companion.service.replan`); any other
+  change in flight is deferred as under "defer";
+- "defer": while the vehicle is airborne (armed, and not known to be on the
+  ground) nothing is uploaded, a WARNING says so, and the service replans by
+  itself once the vehicle is disarmed or landed; a zone on the route ahead is
+  flown into unless the operator acts;
 - "refuse": while the vehicle is armed nothing is uploaded, a WARNING says
-  so, and nothing is replanned later: the operator uploads again on the ground;
-- "replan": as "defer", except that an ArduCopter in AUTO flying the
-  service's plan is held and replanned from where it is (`companion.service.replan`).
+  so, and nothing is replanned later: the operator uploads again on the ground.
+
+Whenever a change leaves the route ahead as it was and a zone lies on it, a
+CRITICAL STATUSTEXT names the zone with its distance and time along the
+route, repeated as the vehicle closes in (`companion.service.zone_ahead`).
 """
 
 from __future__ import annotations

@@ -51,7 +51,7 @@ from companion.planning.corner_cut import corner_buffer_m, with_turn_acceptance
 from companion.planning.leg_planner import LegPlanner, vehicle_limits
 from companion.planning.limits import LimitsError, VehicleKind, VehicleLimits
 from companion.planning.mission import MissionPlanError, PlannedMission, plan_mission
-from companion.service import inflight, own_uploads, replan, report
+from companion.service import inflight, own_uploads, replan, report, zone_ahead
 from companion.service.config import ServiceConfig
 from companion.service.flight_state import FLIGHT_STREAMS_HZ, read_flight_state
 from companion.service.inflight import Verdict
@@ -209,9 +209,11 @@ class _Memory:
     params: dict[str, float] | None = None
     unanswered: int = 0  # watch polls in a row without a MISSION_COUNT
     uploads: list[tuple[list[MissionItem], list[MissionItem]]] = field(default_factory=list)  # own_uploads
+    zone_watch: zone_ahead.ZoneWatch | None = None  # a route left as it was in flight: zones ahead told
 
 
 UNANSWERED_POLLS = 5  # then the link is taken as broken and reconnected
+WATCH_AHEAD_POLL_S = 1.0  # the watch's poll while a zone may lie ahead on a route left as it was
 
 
 class Service:
@@ -482,11 +484,13 @@ class Service:
         for refused in await conn.telemetry.stream(FLIGHT_STREAMS_HZ):
             log.info("%s: the autopilot keeps its own rate; geoplan requests it when needed", refused)
         if self.memory.seen_fence is None:
-            await self.one_pass(conn)
+            self._watch_ahead_after(await self.one_pass(conn))
         else:  # reconnected: what changed meanwhile is dealt with as a change seen while watching
             await self._replan(conn, await self.changed(conn) or "")
-        poll = self.config.watch.poll_interval_s
         while not stop.is_set():
+            poll = self.config.watch.poll_interval_s
+            if self.memory.zone_watch is not None:
+                poll = min(poll, WATCH_AHEAD_POLL_S)
             try:
                 await asyncio.wait_for(stop.wait(), poll)
                 return
@@ -503,13 +507,30 @@ class Service:
                 if not inflight.holds(state, self.config.inflight.policy):
                     log.info(inflight.resumed(state))
                     await self.one_pass(conn, why=self.memory.deferred)
+            if self.memory.zone_watch is not None:
+                await self._warn_ahead(conn)
 
     async def _replan(self, conn: Connection, why: str) -> None:
-        """The in-flight reaction where it applies (`replan.react`), else a pass."""
+        """The in-flight reaction where it applies (`replan.react`), else a pass; then, where the route
+        was left as it was, the zone it heads into is told (`zone_ahead`)."""
         if why and (done := await replan.react(conn, self, why, plan_vehicle)):
-            self._finish(conn, PassResult(PassStatus(done[0]), done[1], done[2]))
-            return
-        await self.one_pass(conn, why=why)
+            result = self._finish(conn, PassResult(PassStatus(done[0]), done[1], done[2]))
+        else:
+            result = await self.one_pass(conn, why=why)
+        self._watch_ahead_after(result)
+        if self.memory.zone_watch is not None:
+            await self._warn_ahead(conn)
+
+    def _watch_ahead_after(self, result: PassResult) -> None:
+        """Watch the route ahead after a change that left it as it was (`zone_ahead.watch_for`)."""
+        mem = self.memory
+        done = result.status in (PassStatus.UPLOADED, PassStatus.UNCHANGED, PassStatus.DRY_RUN)
+        mem.zone_watch = None if done else zone_ahead.watch_for(result.report, mem, self.config)
+
+    async def _warn_ahead(self, conn: Connection) -> None:
+        mem = self.memory
+        if mem.zone_watch is not None and mem.seen_mission is not None and mem.home is not None:
+            mem.zone_watch = await zone_ahead.warn(conn, mem.zone_watch, mem.seen_mission, mem.home)
 
     async def run(self, stop: asyncio.Event | None = None) -> None:
         """Connect, plan, watch and replan until `stop` is set; reconnect with backoff on any link error."""
