@@ -8,32 +8,9 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.files.plans import home_item
 from companion.geo.fence_world import fence_to_world
-from companion.geo.geodesy import GeoPoint, enu_to_horizontal
-from companion.mavlink.items import FENCE, MissionItem
+from companion.mavlink.items import MissionItem
 from companion.service.route_ahead import clear_of, disk_clear, new_zones, route_ahead, sampled
-
-HOME = GeoPoint(-35.3632621, 149.1652374, 584.0)
-REL = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
-
-
-def wp(seq: int, east: float, north: float) -> MissionItem:
-    lat, lon = enu_to_horizontal(east, north, HOME)
-    return MissionItem(seq, mavlink.MAV_CMD_NAV_WAYPOINT, REL, (0, 0, 0, 0), float(lat), float(lon), 40.0)
-
-
-def circle(east: float, north: float, radius: float) -> MissionItem:
-    lat, lon = enu_to_horizontal(east, north, HOME)
-    return MissionItem(
-        0,
-        mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
-        0,
-        (radius, 0, 0, 0),
-        float(lat),
-        float(lon),
-        0.0,
-        mission_type=FENCE,
-    )
-
+from tests.route_items import HOME, circle, wp
 
 MISSION = [
     home_item(HOME),

@@ -11,31 +11,17 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.files.plans import home_item
 from companion.geo.fence_world import fence_to_world
-from companion.geo.geodesy import GeoPoint, enu_to_geodetic, enu_to_horizontal
+from companion.geo.geodesy import enu_to_geodetic
 from companion.mavlink.heartbeat import Autopilot
-from companion.mavlink.items import FENCE, MissionItem
+from companion.mavlink.items import MissionItem
 from companion.mavlink.telemetry import MissionCurrent, Position
 from companion.service import report
 from companion.service.flight_state import FlightState
 from companion.service.zone_ahead import ZoneAhead, due, first_zone_ahead, zone_ahead_of
+from tests.route_items import HOME, circle, wp
 
-HOME = GeoPoint(-35.3632621, 149.1652374, 584.0)
-REL = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
 COPTER = Autopilot(1, 1, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, mavlink.MAV_TYPE_QUADROTOR)
 PX4 = Autopilot(1, 1, mavlink.MAV_AUTOPILOT_PX4, mavlink.MAV_TYPE_QUADROTOR)
-
-
-def wp(seq: int, east: float, north: float) -> MissionItem:
-    lat, lon = enu_to_horizontal(east, north, HOME)
-    return MissionItem(seq, mavlink.MAV_CMD_NAV_WAYPOINT, REL, (0, 0, 0, 0), float(lat), float(lon), 40.0)
-
-
-def circle(east: float, north: float, radius: float) -> MissionItem:
-    lat, lon = enu_to_horizontal(east, north, HOME)
-    return MissionItem(
-        0, mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, 0, (radius, 0, 0, 0), float(lat), float(lon), 0.0,
-        mission_type=FENCE,
-    )  # fmt: skip
 
 
 def flying(east: float, north: float, seq: int, vn: float = 0.0, ve: float = 0.0) -> FlightState:
