@@ -41,6 +41,7 @@ class Record:
     seqs: list[tuple[float, int]] = field(default_factory=list)
     modes: list[tuple[float, int]] = field(default_factory=list)
     texts: list[tuple[float, int, str]] = field(default_factory=list)
+    where: list[tuple[float, float]] = field(default_factory=list)  # east, north when each text came
     armed: bool = False
     disarmed_after_flight: bool = False
 
@@ -51,6 +52,7 @@ class Record:
             self.seqs.append((now, int(msg.seq)))
         elif kind == "STATUSTEXT":
             self.texts.append((now, int(msg.severity), msg.text))
+            self.where.append(self.east_north)
         elif kind == "GLOBAL_POSITION_INT":
             self.rows.append(track_row(msg))
         elif (
@@ -120,6 +122,22 @@ def upload_fence(gcs: GroundStation, rec: Record, items: list[MissionItem], wall
     return False
 
 
+def along_route_m(mission: list[MissionItem], here: tuple[float, float], centre, within_m: float) -> float:
+    """Metres along the operator's route (its position items, home first) from the point nearest `here`
+    to the first point within `within_m` of `centre` (shapely: a check independent of the service's)."""
+    from shapely.geometry import LineString, Point
+
+    pts = [(0.0, 0.0)] + [
+        tuple(p[:2])
+        for p in to_enu([(m.lat_deg, m.lon_deg, 0.0) for m in mission if m.is_position], survey.HOME)
+    ]
+    route = LineString(pts)
+    start = route.project(Point(here))
+    near = route.intersection(Point(centre).buffer(within_m, quad_segs=128))
+    ahead = [route.project(Point(c)) for g in getattr(near, "geoms", [near]) for c in g.coords]
+    return min(s for s in ahead if s >= start) - start
+
+
 def clearance(rec: Record, fence: list[MissionItem], since_row: int = 0) -> TrackClearance:
     world = fence_to_world(fence, survey.HOME, None, 0.0)
     return track_clearance(world, rec.track_enu(since_row))
@@ -154,12 +172,16 @@ def set_speedup(gcs: GroundStation, factor: float, rec: Record | None = None, wa
 class ServiceProcess:
     """`companion run --config` in a subprocess; its log lines read by a thread."""
 
-    def __init__(self, tmp_path: Path, url: str, margin_m: float, policy: str, connection: str = "") -> None:
-        """`connection`: more `[connection]` lines (e.g. PX4's transfer_timeout_s)."""
+    def __init__(
+        self, tmp_path: Path, url: str, margin_m: float, policy: str | None, connection: str = ""
+    ) -> None:
+        """`policy` None: no `[inflight]` section, the default; `connection`: more `[connection]` lines
+        (e.g. PX4's transfer_timeout_s)."""
         config = tmp_path / "geoplan.toml"
+        inflight = f'[inflight]\npolicy = "{policy}"\n\n' if policy is not None else ""
         config.write_text(
             f'[connection]\nurl = "{url}"\n{connection}\n[planning]\nmargin_m = {margin_m}\n\n'
-            f'[watch]\npoll_interval_s = 0.5\n\n[inflight]\npolicy = "{policy}"\n\n'
+            f"[watch]\npoll_interval_s = 0.5\n\n{inflight}"
             f'[backup]\ndir = "{tmp_path / "backups"}"\n'
         )
         self.log: list[str] = []

@@ -12,12 +12,22 @@ SITL binaries (`GEOPLAN_ARDUPILOT_SITL`, default ../shared/ardupilot-sitl).
 from __future__ import annotations
 
 import math
+import re
 import time
 
 import pytest
 from ardupilot_fixtures import MARGIN_M, SPEEDUP, start_sitl, write_survey
 from ardupilot_fixtures import companion as run_companion
-from inflight_real import Record, ServiceProcess, clearance, lane_end_m, pump, set_speedup, upload_fence
+from inflight_real import (
+    Record,
+    ServiceProcess,
+    along_route_m,
+    clearance,
+    lane_end_m,
+    pump,
+    set_speedup,
+    upload_fence,
+)
 from pymavlink import mavutil
 
 from companion.files.plans import load_plan
@@ -31,7 +41,7 @@ REACTION_SPEEDUP = 2.0
 LOSSY_TRANSFER_TIMEOUT_S = 0.3
 
 
-def fly_planned_survey(tmp_path, vehicle: str, policy: str, relay: LossyRelay | None = None):
+def fly_planned_survey(tmp_path, vehicle: str, policy: str | None, relay: LossyRelay | None = None):
     """SITL started, the operator's survey uploaded, the service planned it, the vehicle armed in AUTO.
     With `relay`, the service's link goes through it (its loss off until the test turns it on)."""
     sitl = start_sitl(vehicle)
@@ -77,7 +87,20 @@ def test_fence_change_in_auto_is_deferred_on_real_arducopter(tmp_path):
         t_fence = time.monotonic()
         said = pump(gcs, rec, lambda: rec.said("geoplan", t_fence) is not None, 20)
         t_said = rec.said("in flight", t_fence) or math.nan
+        # the circle lies on the route ahead: a CRITICAL names it with the distance along the route
+        ahead = pump(gcs, rec, lambda: rec.said("ZONE AHEAD", t_fence) is not None, 10)
         pump(gcs, rec, lambda: False, 3.0)  # a few more polls, still flying
+        k = next((i for i, (t, _, x) in enumerate(rec.texts) if "ZONE AHEAD" in x and t >= t_fence), None)
+        assert ahead and k is not None, [x for _, _, x in rec.texts][-8:] + service.lines()[-5:]
+        warned = re.fullmatch(r"geoplan: ZONE AHEAD circle seq (\d+): (\d+) m, (\d+) s", rec.texts[k][2])
+        assert warned and rec.texts[k][1] == M.MAV_SEVERITY_CRITICAL, rec.texts[k]
+        expected = along_route_m(plan.mission, rec.where[k], (500.0, 750.0), 40.0 + MARGIN_M["copter"])
+        print(
+            f"real ArduCopter defer: ZONE AHEAD {warned[2]} m, {warned[3]} s after the fence was stored "
+            f"{rec.texts[k][0] - t_fence:.1f} s; along the operator's route {expected:.0f} m"
+        )
+        assert int(warned[1]) == len(plan.fence)
+        assert abs(int(warned[2]) - expected) < 60.0  # the planned detours round the other zones
         seqs = [s for _, s in rec.seqs]
         print(
             f"real ArduCopter defer: fence upload {t_fence - t_upload:.1f} s, fence stored to the "
@@ -113,14 +136,15 @@ def finished(rec: Record, vehicle: str, last_seq: int) -> bool:
     ids=["copter", "plane", "copter-loss20", "plane-loss20"],
 )
 def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle, loss):
-    """A 40 m circle appears on the lane being flown, 350 m or more ahead: the vehicle is held (copter BRAKE,
+    """With the default configuration (no `[inflight]` section), a 40 m circle appears on the lane being
+    flown, 350 m or more ahead: the vehicle is held (copter BRAKE,
     plane LOITER), replanned from there, resumes, keeps the margin from every zone, reaches the lane's end
     and finishes its mission. With 20 % of the service's frames lost each way from the fence change until
     the outcome, the replan either lands as without loss, or fails and the vehicle stays held: it flies
     the old route or the new one, never a mixture."""
     margin = MARGIN_M[vehicle]
     relay = LossyRelay(("127.0.0.1", 0), seed=11) if loss else None
-    sitl, service, plan = fly_planned_survey(tmp_path, vehicle, "replan", relay)
+    sitl, service, plan = fly_planned_survey(tmp_path, vehicle, None, relay)  # the default: replan
     try:
         gcs, rec = sitl.gcs, Record()
         on_lane3 = (

@@ -3,7 +3,7 @@
 The vehicle flies the service's plan of one survey lane (`px4_survey.lane_mission`: takeoff, the lane
 north 750 m flown eastward across the quadrilateral, RTL or the landing); the ground station (pymavlink
 on PX4's GCS link) uploads a new fence with a circle across the lane ahead; the service (`companion
-run`, `[inflight] policy = "replan"`) is on the onboard link. PX4 runs at speed factor 5 here (its
+run`, the default `[inflight]` policy, "replan", unless a test names another) is on the onboard link. PX4 runs at speed factor 5 here (its
 speed cannot change at run time), so that the service's reaction in wall seconds is a realistic
 distance of flight. Skipped without the build (`GEOPLAN_PX4_SITL`, default ../shared/px4-sitl).
 """
@@ -35,7 +35,7 @@ SPEED_FACTOR = 5.0
 
 
 def fly_planned_lane(
-    tmp_path, vehicle: str, policy: str, relay: bool = False, speed_factor: float = SPEED_FACTOR
+    tmp_path, vehicle: str, policy: str | None, relay: bool = False, speed_factor: float = SPEED_FACTOR
 ):
     """PX4 started, the lane mission and the survey fence uploaded, planned by the service, armed, started.
     With `relay`, the service's onboard link goes through a LossyUdpRelay (its loss off until the test
@@ -116,13 +116,13 @@ LOSS_SPEED_FACTOR = 2.0  # under loss the reaction takes seconds of wall time mo
     ids=["quad", "plane", "quad-loss20", "plane-loss20"],
 )
 def test_replan_goes_round_a_new_circle_across_the_current_leg_on_real_px4(tmp_path, vehicle, loss):
-    """A 40 m circle appears on the lane being flown, 380 m or more ahead: PX4 is held (AUTO.LOITER),
-    replanned from there, resumes in AUTO.MISSION, keeps the margin from every zone, reaches the lane's
-    end and finishes (landed, disarmed). With 20 % of the service's frames lost each way from the fence
+    """With the default configuration, a 40 m circle appears on the lane being flown, 380 m or more ahead:
+    PX4 is held (AUTO.LOITER), replanned from there, resumes in AUTO.MISSION, keeps the margin from every
+    zone, reaches the lane's end and finishes (landed, disarmed). With 20 % of the service's frames lost each way from the fence
     change until the outcome: the same, or the vehicle stays held with a CRITICAL."""
     margin = MARGIN_M[vehicle]
     factor = LOSS_SPEED_FACTOR if loss else SPEED_FACTOR
-    sitl, service, plan = fly_planned_lane(tmp_path, vehicle, "replan", relay=bool(loss), speed_factor=factor)
+    sitl, service, plan = fly_planned_lane(tmp_path, vehicle, None, relay=bool(loss), speed_factor=factor)
     try:
         gcs, rec = sitl.gcs, Record()
         assert gcs is not None
