@@ -65,6 +65,7 @@ async def test_arm_start_set_current_and_disarm(copter: SimVehicle, connect_to):
     state = await state_when(conn, flying)
     assert flying(state), state
 
+    copter.flight.time_scale = 1.0  # item 7 stays current while its MISSION_CURRENT is read
     await command(conn, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, 7)
     await wait_for(lambda: copter.flight.restarts[-1][1] == 7, 5)
     got = await conn.telemetry.mission_current(fresh=True)
@@ -85,6 +86,7 @@ async def test_a_mission_changed_in_flight_restarts_the_same_index(copter: SimVe
     await command(conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     await command(conn, mavlink.MAV_CMD_MISSION_START, 0, 0)
     await wait_for(lambda: copter.current_seq == 5)
+    copter.flight.time_scale = 1.0  # item 5 stays current while the mission changes
     n = len(copter.flight.restarts)
     mission = copter.mission
     # the operator's mission with one more waypoint before item 5: index 5 is now another place
@@ -93,6 +95,7 @@ async def test_a_mission_changed_in_flight_restarts_the_same_index(copter: SimVe
     copter.set_plan(MISSION, changed)
     await wait_for(lambda: len(copter.flight.restarts) > n, 5)
     assert copter.flight.restarts[-1][1] == 5
+    copter.flight.time_scale = 40.0
     await wait_for(lambda: copter.current_seq == 6, 30)
     # after the change it flew to the new item 5 (the copy of item 3, 1.2 km back) before going on
     t_change = copter.flight.restarts[-1][0]
