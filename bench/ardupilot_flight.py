@@ -30,7 +30,7 @@ from ardupilot_fixtures import MARGIN_M, SPEEDUP, clearance_of, companion, start
 from companion.files.plans import load_plan  # noqa: E402
 from companion.geo.fence_world import fence_to_world  # noqa: E402
 from companion.geo.track import track_clearance  # noqa: E402
-from companion.sim.kinematics import mission_targets  # noqa: E402
+from companion.sim.nav import mission_targets  # noqa: E402
 from companion.sitl import survey  # noqa: E402
 from companion.sitl.ardupilot import missing_reason  # noqa: E402
 from companion.sitl.flight import Flight, fly_mission  # noqa: E402

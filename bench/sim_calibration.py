@@ -41,7 +41,7 @@ from companion.geo.fence_world import fence_to_world  # noqa: E402
 from companion.geo.geodesy import GeoPoint, to_enu, to_geodetic  # noqa: E402
 from companion.geo.track import track_clearance  # noqa: E402
 from companion.mavlink.items import MissionItem  # noqa: E402
-from companion.sim import kinematics  # noqa: E402
+from companion.sim import kinematics, nav  # noqa: E402
 from companion.sim.profiles import COPTER, PLANE  # noqa: E402
 from companion.sitl import survey  # noqa: E402
 
@@ -171,7 +171,7 @@ def corner_table(vehicle: str, real_dir: Path) -> list[str]:
     limits = sim_limits(vehicle)
     pts = corner_points(vehicle)
     sim = corners(
-        sim_rows(kinematics.fly_states(corner_mission(vehicle), HOME, limits, dt=0.1)), pts, ALT_M[vehicle]
+        sim_rows(nav.fly_states(corner_mission(vehicle), HOME, limits, dt=0.1)), pts, ALT_M[vehicle]
     )
     lines = [f"### {vehicle}: corners of known turn angle ({path.name})", ""]
     if not path.exists():
@@ -220,7 +220,7 @@ def survey_table(vehicle: str, run: Path) -> list[str]:
     real = real[real[:, 3] > 2.0]
     real_enu = to_enu(np.c_[real[:, 1], real[:, 2], real[:, 3] + survey.HOME.alt_m], survey.HOME)
     mission = load_plan(plan_path).mission
-    states = kinematics.fly_states(mission, survey.HOME, sim_limits(vehicle), dt=0.1)
+    states = nav.fly_states(mission, survey.HOME, sim_limits(vehicle), dt=0.1)
     sim_enu = np.array([(s.east_m, s.north_m) for s, _ in states if s.up_m > 2.0])
     got_real, got_sim = track_clearance(world, real_enu), track_clearance(world, sim_enu)
     names = zone_names()

@@ -158,7 +158,7 @@ async def polls_done(service, n: int, timeout_s: float = 30.0) -> None:
 
 def polyline_enu(items: list[MissionItem], home) -> list[tuple[int, tuple[float, float, float]]]:
     """(seq, ENU point) of every position item, home first, with the sim's own conversion."""
-    from companion.sim.kinematics import mission_targets
+    from companion.sim.nav import mission_targets
 
     return [(0, (0.0, 0.0, 0.0))] + mission_targets(items, home)
 

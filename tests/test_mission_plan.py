@@ -48,20 +48,21 @@ def test_waypoints_are_inserted_before_the_leg_end_after_do_items():
     )
     result = plan_mission(items, HOME, detour_over_x200)
     cmds = [i.command for i in result.items]
-    assert cmds == [16, 22, 16, 178, 206, 16, 16, 20]
-    assert [i.seq for i in result.items] == list(range(8))
+    assert cmds == [16, 22, 16, 178, 206, 16, 16, 16, 20]  # the way home after the RTL goes round too
+    assert [i.seq for i in result.items] == list(range(9))
     new = result.items[5]
     x, y = horizontal_to_enu(new.lat_deg, new.lon_deg, HOME)
     assert (float(x), float(y), new.alt_m) == pytest.approx((200.0, 80.0, 35.0), abs=1e-4)
     assert new.frame == REL and new.params == (0.0, 0.0, 0.0, 0.0)
     assert result.items[6].params == (5.0, 2.0, 0.0, 0.0)  # original params kept
     assert result.items[3].params == (0.0, 12.0, -1.0, 0.0)
-    assert result.inserted_count == 1 and result.leg_count == 3
-    assert result.seq_map == {0: 0, 1: 1, 2: 2, 3: 3, 4: 4, 5: 6, 6: 7}
+    assert result.inserted_count == 2 and result.leg_count == 4
+    assert result.seq_map == {0: 0, 1: 1, 2: 2, 3: 3, 4: 4, 5: 6, 6: 8}
     assert [(leg.from_seq, leg.to_seq, leg.inserted, leg.planned) for leg in result.legs] == [
         (0, 1, 0, False),
         (1, 2, 0, True),
         (2, 5, 1, True),
+        (5, 6, 1, True),  # from the last position to home, after the RTL at seq 6
     ]
     assert result.legs[2].length_m == pytest.approx(2 * math.hypot(100, 80) + 0, abs=0.5)
 

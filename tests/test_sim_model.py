@@ -8,7 +8,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.geo.geodesy import GeoPoint, enu_to_horizontal, to_enu
 from companion.mavlink.items import MissionItem
-from companion.sim import kinematics
+from companion.sim import kinematics, nav
 from companion.sim.faults import Faults, plan_delivery
 from companion.sim.profiles import COPTER, PLANE, PLANE_LEGACY
 
@@ -55,10 +55,10 @@ def _mission():
 
 def test_flown_track_visits_every_waypoint_within_acceptance():
     limits = COPTER.limits({n: v for n, v, _ in COPTER.params})
-    track = kinematics.fly(_mission(), HOME, limits, dt=0.1)
+    track = kinematics.to_track(nav.fly_states(_mission(), HOME, limits, dt=0.1), HOME)
     assert track[-1].target_seq == 4
     enu = to_enu([(p.lat_deg, p.lon_deg, p.alt_m) for p in track], HOME)
-    for _target_seq, (_, target) in zip([2, 3, 4], kinematics.mission_targets(_mission(), HOME)[1:]):
+    for _target_seq, (_, target) in zip([2, 3, 4], nav.mission_targets(_mission(), HOME)[1:]):
         d = min(math.hypot(e - target[0], n - target[1]) for e, n, _ in enu)
         assert d <= limits.accept_radius_m + limits.speed_mps * 0.1
     assert max(p.alt_m for p in track) <= HOME.alt_m + 50 + 0.1  # ENU curvature round trip
@@ -66,7 +66,7 @@ def test_flown_track_visits_every_waypoint_within_acceptance():
 
 def test_plane_track_curvature_respects_radius():
     limits = PLANE.limits({n: v for n, v, _ in PLANE.params})
-    track = kinematics.fly(_mission(), HOME, limits, dt=0.2)
+    track = kinematics.to_track(nav.fly_states(_mission(), HOME, limits, dt=0.2), HOME)
     for a, b in zip(track, track[1:]):
         dh = abs((b.heading_deg - a.heading_deg + 180) % 360 - 180)
         assert math.radians(dh) <= limits.turn_rate_rad_s * 0.2 + 1e-9
@@ -143,7 +143,7 @@ def _corner(states, leg_m: float, turn_deg: float) -> tuple[float, float, float]
 def test_copter_rounds_a_right_angle_inside_without_overshooting():
     limits = COPTER.limits({n: v for n, v, _ in COPTER.params})
     items = _corner_items(160.0, 90.0, 40.0)
-    states = kinematics.fly_states(items, HOME, limits, dt=0.1)
+    states = nav.fly_states(items, HOME, limits, dt=0.1)
     cut, over, closest = _corner(states, 160.0, 90.0)
     assert over <= 2.0, f"the copter swings {over:.1f} m outside a 90 degree corner (real: under 1 m)"
     assert within(cut, 0.9) and within(closest, 1.3), (cut, closest)
@@ -157,7 +157,7 @@ def test_copter_slows_more_for_sharper_turns():
     limits = COPTER.limits({n: v for n, v, _ in COPTER.params})
     speeds = []
     for turn in (30.0, 60.0, 90.0, 135.0):
-        states = kinematics.fly_states(_corner_items(160.0, turn, 40.0), HOME, limits, dt=0.1)
+        states = nav.fly_states(_corner_items(160.0, turn, 40.0), HOME, limits, dt=0.1)
         corner = [s for s, _ in states if math.dist((s.east_m, s.north_m), (0.0, 320.0)) < 20]
         speeds.append(min(s.speed_mps for s in corner))
     assert speeds == sorted(speeds, reverse=True)
@@ -167,7 +167,7 @@ def test_copter_slows_more_for_sharper_turns():
 
 def test_plane_cuts_and_overshoots_a_right_angle_as_arduplane_sitl():
     limits = PLANE.limits({n: v for n, v, _ in PLANE.params} | PLANE_SITL)
-    states = kinematics.fly_states(_corner_items(450.0, 90.0, 80.0), HOME, limits, dt=0.1)
+    states = nav.fly_states(_corner_items(450.0, 90.0, 80.0), HOME, limits, dt=0.1)
     cut, over, closest = _corner(states, 450.0, 90.0)
     assert within(cut, (11.6 + 9.8) / 2), cut
     assert within(over, (22.8 + 24.6) / 2), over
@@ -176,14 +176,12 @@ def test_plane_cuts_and_overshoots_a_right_angle_as_arduplane_sitl():
 
 def test_plane_honours_param2_and_the_copter_ignores_it():
     plane = PLANE.limits({n: v for n, v, _ in PLANE.params} | PLANE_SITL)
-    wide = _corner(kinematics.fly_states(_corner_items(450.0, 90.0, 80.0), HOME, plane, 0.1), 450.0, 90.0)
-    tight = _corner(
-        kinematics.fly_states(_corner_items(450.0, 90.0, 80.0, 5.0), HOME, plane, 0.1), 450.0, 90.0
-    )
+    wide = _corner(nav.fly_states(_corner_items(450.0, 90.0, 80.0), HOME, plane, 0.1), 450.0, 90.0)
+    tight = _corner(nav.fly_states(_corner_items(450.0, 90.0, 80.0, 5.0), HOME, plane, 0.1), 450.0, 90.0)
     assert tight[0] < wide[0] and tight[2] < wide[2]  # accepted 5 m out: it cuts less, passes nearer
     copter = COPTER.limits({n: v for n, v, _ in COPTER.params})
-    a = kinematics.fly_states(_corner_items(160.0, 90.0, 40.0), HOME, copter, 0.1)
-    b = kinematics.fly_states(_corner_items(160.0, 90.0, 40.0, 30.0), HOME, copter, 0.1)
+    a = nav.fly_states(_corner_items(160.0, 90.0, 40.0), HOME, copter, 0.1)
+    b = nav.fly_states(_corner_items(160.0, 90.0, 40.0, 30.0), HOME, copter, 0.1)
     assert [(s.east_m, s.north_m) for s, _ in a] == [(s.east_m, s.north_m) for s, _ in b]
 
 
@@ -201,10 +199,10 @@ def test_do_jump_is_flown_and_the_plane_loiters_on_its_radius():
             alt_m=80,
         ),
     ]
-    assert [n.seq for n in kinematics.nav_items(items, HOME)] == [1, 2, 3, 4, 3, 4, 6]
+    assert [n.seq for n in nav.nav_items(items, HOME)] == [1, 2, 3, 4, 3, 4, 6]
     limits = PLANE.limits({n: v for n, v, _ in PLANE.params})
-    states = kinematics.fly_states(items, HOME, limits, dt=0.2)
-    centre = kinematics.mission_targets(items, HOME)[-1][1][:2]
+    states = nav.fly_states(items, HOME, limits, dt=0.2)
+    centre = nav.mission_targets(items, HOME)[-1][1][:2]
     circling = [s for s, seq in states if seq == 6][-100:]
     radii = [math.dist((s.east_m, s.north_m), centre) for s in circling]
     assert abs(float(np.median(radii)) - limits.loiter_radius_m) < 10

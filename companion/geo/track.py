@@ -89,3 +89,64 @@ def track_clearance(world: FenceWorld, track_enu: np.ndarray) -> TrackClearance:
             ZoneApproach(i, zone.kind, zone.inclusion, float(d[k]), (float(pts[k, 0]), float(pts[k, 1])))
         )
     return TrackClearance(tuple(zones), outside)
+
+
+def sampled(points: np.ndarray, spacing_m: float = 2.0) -> np.ndarray:
+    """The polyline `points` as points at most `spacing_m` apart (ends included)."""
+    out = [points[:1]]
+    for a, b in zip(points[:-1], points[1:]):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing_m)))
+        out.append(a + (b - a) * (np.arange(1, n + 1)[:, None] / n))
+    return np.vstack(out)
+
+
+def _point_to_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from points p to segments a-b, broadcast over the leading axes (last axis: x, y)."""
+    ab = b - a
+    t = np.clip(((p - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[..., None] * ab), axis=-1)
+
+
+def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return (a[..., 0] - o[..., 0]) * (b[..., 1] - o[..., 1]) - (a[..., 1] - o[..., 1]) * (
+        b[..., 0] - o[..., 0]
+    )
+
+
+def segments_break(world: FenceWorld, starts: np.ndarray, ends: np.ndarray, clearance_m: float) -> np.ndarray:
+    """Zones x segments: whether the straight flight starts[k] -> ends[k] enters a zone or comes within
+    `clearance_m` of it (leaves an inclusion zone or comes within it of its edge); vectorised over both."""
+    p = np.asarray(starts, dtype=float)[:, :2]
+    q = np.asarray(ends, dtype=float)[:, :2]
+    out = np.zeros((len(world.zones), len(p)), dtype=bool)
+    if not len(p):
+        return out
+    for i, zone in enumerate(world.zones):
+        if zone.kind == "circle":
+            (cx, cy), radius = zone.circle
+            if zone.inclusion:  # a disc holds a segment when it holds both ends
+                far = np.maximum(np.hypot(*(p - (cx, cy)).T), np.hypot(*(q - (cx, cy)).T))
+                out[i] = far > radius - clearance_m
+            else:
+                out[i] = _point_to_segments(np.array([cx, cy]), p, q) < radius + clearance_m
+            continue
+        v = np.asarray(zone.vertices_m, dtype=float)
+        a, b = v[:, None, :], np.roll(v, -1, axis=0)[:, None, :]  # edges x 1 x 2
+        pp, qq = p[None], q[None]  # 1 x segments x 2
+        crossing = (_cross(a, b, pp) * _cross(a, b, qq) < 0) & (_cross(pp, qq, a) * _cross(pp, qq, b) < 0)
+        near = np.minimum.reduce(
+            [
+                _point_to_segments(pp, a, b),
+                _point_to_segments(qq, a, b),
+                _point_to_segments(a, pp, qq),
+                _point_to_segments(b, pp, qq),
+            ]
+        )
+        edge_near = (near < clearance_m).any(axis=0) | crossing.any(axis=0)
+        inside_p = polygon_signed_distances(v, p) < 0
+        inside_q = polygon_signed_distances(v, q) < 0
+        if zone.inclusion:
+            out[i] = edge_near | ~inside_p | ~inside_q
+        else:
+            out[i] = edge_near | inside_p | inside_q
+    return out

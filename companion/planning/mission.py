@@ -29,8 +29,13 @@ Rules (why each matters is in the comments where it is applied):
 - A zero-length leg is not planned.
 - Terrain-relative and local frames are refused (their altitude relative
   to home is unknown here), as is a mission with no position items.
-- Not planned: the flight home after NAV_RETURN_TO_LAUNCH (not a position
-  item), and CONDITION_DISTANCE now counts to the next *inserted* waypoint.
+- The flight home after a NAV_RETURN_TO_LAUNCH is a leg too: from the last
+  position before it to home at the return altitude (`return_z` of the
+  leg's start altitude, return_home.py). Its planned waypoints go before
+  the RTL item, in the frame of that last position item, so the autopilot's
+  own straight return starts from the last of them, where the way home is
+  clear.
+- Not planned: CONDITION_DISTANCE now counts to the next *inserted* waypoint.
 
 A leg that cannot be planned fails the whole plan with `MissionPlanError`
 naming the leg (from seq X to seq Y, original numbering) and the reason.
@@ -47,7 +52,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.errors import InputError
 from companion.geo.geodesy import GeoPoint, enu_to_horizontal, horizontal_to_enu
-from companion.mavlink.command_ids import CMD_DO_JUMP, CMD_WAYPOINT, TAKEOFF_COMMANDS
+from companion.mavlink.command_ids import CMD_DO_JUMP, CMD_RTL, CMD_WAYPOINT, TAKEOFF_COMMANDS
 from companion.mavlink.items import MissionItem
 
 RELATIVE_FRAMES = frozenset(
@@ -185,8 +190,14 @@ def _to_3d(p: tuple[float, ...], start: Point, goal: Point, pts: list, k: int, w
     return (p[0], p[1], start[2] + f * (goal[2] - start[2]))
 
 
-def plan_mission(items: Sequence[MissionItem], home: GeoPoint, plan_leg: PlanLeg) -> PlannedMission:
-    """Insert planned waypoints on every leg of `items` (seq 0 = home); see the module docstring."""
+def plan_mission(
+    items: Sequence[MissionItem],
+    home: GeoPoint,
+    plan_leg: PlanLeg,
+    return_z: Callable[[float], float] | None = None,
+) -> PlannedMission:
+    """Insert planned waypoints on every leg of `items` (seq 0 = home) and on the way home after each
+    RTL, flown at `return_z(z)` of the altitude z it starts from (default: z); see the module docstring."""
     items = list(items)
     if not items:
         raise MissionPlanError("mission is empty (it needs seq 0 = home and position items)")
@@ -198,6 +209,7 @@ def plan_mission(items: Sequence[MissionItem], home: GeoPoint, plan_leg: PlanLeg
     # Plan every leg, keyed by the index of its end item.
     legs: list[Leg] = []
     inserts: dict[int, list[Point]] = {}
+    insert_frame: dict[int, int] = {}  # the frame of the inserted waypoints where not the item's own
     prev_idx, prev_pt = 0, (0.0, 0.0, 0.0)
     for i in sorted(ends):
         goal = ends[i]
@@ -209,21 +221,28 @@ def plan_mission(items: Sequence[MissionItem], home: GeoPoint, plan_leg: PlanLeg
         inserts[i] = mid
         legs.append(Leg(prev_idx, i, (prev_pt, *mid, goal), planned))
         prev_idx, prev_pt = i, goal
+    for i in (k for k, it in enumerate(items) if k > 0 and it.command == CMD_RTL):
+        leg = _return_leg(ends, i, return_z or (lambda z: z), plan_leg)
+        if leg is not None:
+            inserts[i] = list(leg.polyline_m[1:-1])
+            insert_frame[i] = items[leg.from_seq].frame
+            legs.append(leg)
 
     # Build the new list and the seq map.
     out: list[MissionItem] = []
     seq_map: dict[int, int] = {}
     for i, it in enumerate(items):
+        frame = insert_frame.get(i, it.frame)
         for p in inserts.get(i, ()):
             lat, lon = enu_to_horizontal(p[0], p[1], home)
             out.append(
                 MissionItem(
                     seq=len(out),
                     command=CMD_WAYPOINT,
-                    frame=it.frame,
+                    frame=frame,
                     lat_deg=float(lat),
                     lon_deg=float(lon),
-                    alt_m=_alt_in_frame(p[2], it.frame, home),
+                    alt_m=_alt_in_frame(p[2], frame, home),
                     mission_type=it.mission_type,
                 )
             )
@@ -243,6 +262,23 @@ def plan_mission(items: Sequence[MissionItem], home: GeoPoint, plan_leg: PlanLeg
         out[seq_map[i]] = replace(new, params=(float(seq_map[t]), *new.params[1:]))
         jump_legs.append(_jump_leg(items, ends, i, t, plan_leg))
     return PlannedMission(out, tuple(legs), seq_map, tuple(jump_legs))
+
+
+def _return_leg(
+    ends: dict[int, Point], rtl_idx: int, return_z: Callable[[float], float], plan_leg: PlanLeg
+) -> Leg | None:
+    """The flight home after the RTL at `rtl_idx`, from the last position before it (None: no flight)."""
+    before = [k for k in ends if k < rtl_idx]
+    if not before:
+        return None
+    start_idx = max(before)
+    start = ends[start_idx]
+    goal = (0.0, 0.0, float(return_z(start[2])))
+    if math.hypot(start[0], start[1]) < 1e-6:
+        return Leg(start_idx, rtl_idx, (start, goal), False)
+    what = f"return home (RTL seq {rtl_idx}) from seq {start_idx}"
+    mid = _call(plan_leg, start, goal, what)
+    return Leg(start_idx, rtl_idx, (start, *mid, goal), True)
 
 
 def _jump_leg(

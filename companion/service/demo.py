@@ -60,7 +60,7 @@ def _free_port() -> int:
 async def run_demo(out_dir: str | Path = ".", profile: str = "copter", picture: bool = True) -> DemoResult:
     """Sim up, one service pass, fly, draw; see the module docstring."""
     from companion.sim import SimConfig, SimVehicle
-    from companion.sim.kinematics import mission_targets
+    from companion.sim.nav import mission_targets
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -21,7 +21,7 @@ from companion.mavlink.mission import MissionType
 from companion.service.config import ConnectionConfig, ServiceConfig, WatchConfig
 from companion.service.demo import DemoResult, bundled_plan, draw
 from companion.service.service import Service, connect_config
-from companion.sim.kinematics import mission_targets
+from companion.sim.nav import mission_targets
 from companion.sitl.ardupilot import ArduPilotSitl, missing_reason
 from companion.sitl.flight import flight_params, fly_mission
 from companion.transfer.verified import upload_verified

@@ -18,6 +18,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from companion.geo.fence_geometry import breaks
 from companion.geo.fence_world import FenceWorld
 from companion.planning.mission import PlannedMission
+from companion.planning.return_home import ReturnCheck
 
 PREFIX = "geoplan: "
 INFO = mavlink.MAV_SEVERITY_INFO
@@ -139,3 +140,22 @@ def upload_failed(detail: str, backup: object) -> Report:
 
 def link_error(detail: str) -> Report:
     return Report(f"{PREFIX}link error, will retry", f"MAVLink error: {detail}; retrying", WARNING)
+
+
+def returns(check: ReturnCheck | None) -> Report | None:
+    """A WARNING when the autopilot's own return would not keep the clearance (None when it would)."""
+    if check is None or check.clear:
+        return None
+    if check.crossed_zones:
+        text = f"{PREFIX}RTL from {100 * check.crossing_share:.0f}% of route crosses a zone"
+    elif check.rally_problems:
+        text = f"{PREFIX}rally point in a zone's margin"
+    else:
+        text = f"{PREFIX}RTL circle at home near a zone"
+    log = (
+        "the way home: " + "; ".join(check.problems()) + f". The mission's own RTL is planned "
+        f"({check.settings.describe()}); a return the operator or a failsafe commands elsewhere is flown "
+        "straight by the autopilot to home or the nearest rally point: add rally points that the route "
+        "reaches in a straight line clear of the zones, and none inside a zone's margin (docs/return.md)."
+    )
+    return Report(text, log, WARNING)

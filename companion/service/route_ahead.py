@@ -18,7 +18,7 @@ import numpy as np
 from companion.geo.fence_items import FenceZone
 from companion.geo.fence_world import FenceWorld
 from companion.geo.geodesy import GeoPoint
-from companion.geo.track import track_clearance
+from companion.geo.track import sampled, track_clearance
 from companion.mavlink.command_ids import CMD_DO_JUMP, CMD_RTL
 from companion.mavlink.items import MissionItem
 from companion.planning.mission import leg_ends
@@ -48,15 +48,6 @@ def route_ahead(
             points.append(ends[k][:2])
         k += 1
     return np.array(points, dtype=float)
-
-
-def sampled(points: np.ndarray, spacing_m: float = SAMPLE_M) -> np.ndarray:
-    """The polyline `points` as points at most `spacing_m` apart (ends included)."""
-    out = [points[:1]]
-    for a, b in zip(points[:-1], points[1:]):
-        n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing_m)))
-        out.append(a + (b - a) * (np.arange(1, n + 1)[:, None] / n))
-    return np.vstack(out)
 
 
 def _key(zone: FenceZone) -> tuple:

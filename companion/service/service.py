@@ -51,6 +51,7 @@ from companion.planning.corner_cut import corner_buffer_m, with_turn_acceptance
 from companion.planning.leg_planner import LegPlanner, vehicle_limits
 from companion.planning.limits import LimitsError, VehicleKind, VehicleLimits
 from companion.planning.mission import MissionPlanError, PlannedMission, plan_mission
+from companion.planning.return_home import ReturnCheck, check_returns, rally_enu, return_settings
 from companion.service import inflight, own_uploads, replan, report, zone_ahead
 from companion.service.config import ServiceConfig
 from companion.service.flight_state import FLIGHT_STREAMS_HZ, read_flight_state
@@ -96,6 +97,7 @@ class Planned:
     mission: PlannedMission
     summary: report.PlanSummary
     plan_s: float
+    returns: ReturnCheck | None = None  # where the autopilot's own straight return would cross a zone
 
     def items_for(self, autopilot: Autopilot) -> list[MissionItem]:
         """The items to upload in the vehicle's numbering (PX4: without the home item mission.py works
@@ -141,7 +143,8 @@ def plan_vehicle(snap: Snapshot, config: ServiceConfig, source: list[MissionItem
         # clearance (companion/planning/corner_cut.py, fitted to flights on the real autopilots).
         cut = corner_buffer_m(limits.kind, snap.params, limits.speed_ms)
         leg_planner = LegPlanner(world, limits.r1_m, limits.r2_m, config.planning.method, cut)
-        planned = plan_mission(mission, snap.home, leg_planner)
+        home_return = return_settings(limits.kind, snap.params)
+        planned = plan_mission(mission, snap.home, leg_planner, home_return.z_from)
         if limits.kind is VehicleKind.ARDUPLANE:
             # ArduPlane honours a waypoint's acceptance radius: the planned corners are turned late
             # rather than early, outwards, away from the zone they go round (corner_cut.py).
@@ -153,7 +156,14 @@ def plan_vehicle(snap: Snapshot, config: ServiceConfig, source: list[MissionItem
     except MissionPlanError as exc:
         raise PlanRefused(str(exc)) from exc
     summary = report.summarize(planned, world)
-    return Planned(world, limits, planned, summary, time.perf_counter() - t0)
+    returns = check_returns(
+        world,
+        planned.legs,
+        home_return,
+        rally_enu(snap.rally, snap.home),
+        include_home=snap.params.get("RALLY_INCL_HOME", 1.0) != 0.0,
+    )
+    return Planned(world, limits, planned, summary, time.perf_counter() - t0, returns)
 
 
 def planned_plan(snap: Snapshot, planned: Planned) -> Plan:
@@ -295,6 +305,9 @@ class Service:
             planned.world.clearance_m,
             len(planned.world.zones),
         )
+        if (warn := report.returns(planned.returns)) is not None:
+            log.warning("%s", warn.log)  # planned and uploaded all the same: the mission's own RTL is planned
+            conn.telemetry.send_statustext(warn.text, warn.severity)
         plan_path = None
         if out_plan is not None:
             plan_path = Path(out_plan)

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import logging
+from dataclasses import dataclass, field
 
 from companion.geo.geodesy import GeoPoint
 from companion.mavlink.connection import Connection
 from companion.mavlink.heartbeat import Autopilot, Flavour
 from companion.mavlink.items import MissionItem
-from companion.mavlink.mission import Download, MissionType
+from companion.mavlink.mission import Download, MissionError, MissionType
 from companion.transfer.vehicle_form import from_vehicle
+
+log = logging.getLogger("geoplan.service")
 
 
 @dataclass(frozen=True)
@@ -23,6 +26,7 @@ class Snapshot:
     mission: list[MissionItem]  # as stored: ArduPilot's seq 0 is home
     mission_id: int = 0  # the vehicle's opaque ids (0: none given)
     fence_id: int = 0
+    rally: list[MissionItem] = field(default_factory=list)  # where RTL may go instead of home
 
     @property
     def mission_with_home(self) -> list[MissionItem]:
@@ -42,9 +46,19 @@ async def read_vehicle(conn: Connection, timeout_s: float = 5.0) -> Snapshot:
     ):  # PX4, or ArduPilot before home is set: HOME_POSITION (streamed about 1 Hz, or requested)
         h = await conn.telemetry.home(timeout_s=timeout_s)
         home = GeoPoint(h.lat_deg, h.lon_deg, h.alt_msl_m)
+    rally = await read_rally(conn)
     return Snapshot(
-        conn.autopilot, params, home, fence.items, mission.items, mission.opaque_id, fence.opaque_id
+        conn.autopilot, params, home, fence.items, mission.items, mission.opaque_id, fence.opaque_id, rally
     )
+
+
+async def read_rally(conn: Connection) -> list[MissionItem]:
+    """The rally points; none (logged) where the autopilot keeps none or refuses the transfer."""
+    try:
+        return (await conn.mission.download_with_id(MissionType.RALLY)).items
+    except MissionError as exc:
+        log.info("rally points not read (%s): the way home is checked to home only", exc)
+        return []
 
 
 def _ardupilot_home(autopilot: Autopilot, mission: list[MissionItem]) -> GeoPoint | None:

@@ -12,8 +12,10 @@
   same index from where the vehicle is (ArduCopter's `mode_auto` re-reading
   the mission; ArduPilot writes an upload in place), so the vehicle flies
   whatever item now has that index: the mission is re-read at every change;
-- the end of the mission: after a LAND the vehicle is on the ground and
-  disarms; otherwise it holds where it is.
+- the end of the mission: after a LAND (a copter: after an RTL) the vehicle
+  is on the ground and disarms; otherwise it holds where it is;
+- RTL mode (the operator's switch, a failsafe) flies straight home from
+  where the vehicle is, as the mission's RTL item does (nav.rtl_home).
 
 HEARTBEAT (armed flag, custom mode, MAV_STATE) and EXTENDED_SYS_STATE (landed
 state) come from here. Flying uses the model of `companion.sim.kinematics`
@@ -23,16 +25,15 @@ in scaled real time (`time_scale`), the flown track in `track`.
 from __future__ import annotations
 
 import asyncio
-import math
 from dataclasses import replace
 from typing import Protocol
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from companion.geo.geodesy import GeoPoint, to_enu
+from companion.geo.geodesy import GeoPoint
 from companion.mavlink.items import MISSION, MissionItem
 from companion.mavlink.link import Message
-from companion.sim import kinematics
+from companion.sim import kinematics, nav
 from companion.sim.mission_server import MissionServer
 from companion.sim.profiles import Profile
 
@@ -87,6 +88,10 @@ class FlightModes:
     @property
     def in_auto(self) -> bool:
         return self.custom_mode == self.auto_mode
+
+    @property
+    def in_rtl(self) -> bool:
+        return self.custom_mode == self.sim.profile.custom_mode_rtl
 
     @property
     def on_ground(self) -> bool:
@@ -148,12 +153,15 @@ class FlightModes:
         return mavlink.MAV_RESULT_ACCEPTED
 
     def set_mode(self, custom_mode: int) -> int:
-        was_auto = self.in_auto
+        was_auto, was_rtl = self.in_auto, self.in_rtl
         self.custom_mode = custom_mode
-        if was_auto and not self.in_auto:
+        if (was_auto and not self.in_auto) or (was_rtl and not self.in_rtl):
             self._stop_flying()  # the new mode holds where the vehicle is (LOITER, BRAKE, GUIDED)
-        elif self.in_auto and not self.on_ground:
+        if self.in_auto and not self.on_ground:
             self._maybe_fly()
+        elif self.in_rtl and not was_rtl and self.armed and not self.on_ground:
+            self._flying = True
+            self._task = asyncio.get_running_loop().create_task(self._fly_home(), name="sim-rtl")
         return mavlink.MAV_RESULT_ACCEPTED
 
     def mission_start(self) -> int:
@@ -215,17 +223,7 @@ class FlightModes:
         rest = mission[:1] + [it for it in mission[1:] if it.seq >= seq]
         sim, start = self.sim, self.sim.state
         limits = sim.limits()
-        fly_states = getattr(kinematics, "fly_states", None)
-        if fly_states is not None:
-            return list(fly_states(rest, sim.home, limits, self.dt, start, start.t_s + 7200.0))
-        track = kinematics.fly(rest, sim.home, limits, self.dt, start, start.t_s + 7200.0)
-        if not track:
-            return []
-        enu = to_enu([(p.lat_deg, p.lon_deg, p.alt_m) for p in track], sim.home)
-        return [
-            (kinematics.State(float(e), float(n), float(u), math.radians(p.heading_deg), p.t_s), p.target_seq)
-            for (e, n, u), p in zip(enu, track)
-        ]
+        return nav.fly_states(rest, sim.home, limits, self.dt, start, start.t_s + 7200.0)
 
     async def _fly(self) -> None:
         sim = self.sim
@@ -253,17 +251,39 @@ class FlightModes:
                 if changed:
                     continue
                 last = mission[-1] if mission else None
-                if last is not None and last.command in (
-                    mavlink.MAV_CMD_NAV_LAND,
-                    mavlink.MAV_CMD_NAV_VTOL_LAND,
+                lands = (mavlink.MAV_CMD_NAV_LAND, mavlink.MAV_CMD_NAV_VTOL_LAND)
+                if last is not None and (
+                    last.command in lands
+                    or (
+                        last.command == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH and sim.limits().kind == "copter"
+                    )
                 ):
-                    sim.state = replace(sim.state, up_m=0.0)
-                    self._flying = False
-                    self.armed = False
-                    self.landed_seq = last.seq
+                    self._landed(last.seq)
                 else:
                     self._flying = True  # holds at the last item, still in the air
                 break
         finally:
             sim.auto = False
+            self._task = None
+
+    def _landed(self, seq: int | None) -> None:
+        self.sim.state = replace(self.sim.state, up_m=0.0)
+        self._flying = False
+        self.armed = False
+        self.landed_seq = seq
+
+    async def _fly_home(self) -> None:
+        """RTL mode: straight home from where the vehicle is; a copter lands and disarms there."""
+        sim = self.sim
+        limits = sim.limits()
+        start = sim.state
+        home_items = nav.rtl_home(-1, start.up_m, limits)
+        try:
+            for state, _ in kinematics.fly_nav(home_items, limits, self.dt, start, start.t_s + 7200.0)[1:]:
+                sim.state = state
+                self.track.extend(kinematics.to_track([(state, sim.current_seq)], sim.home))
+                await asyncio.sleep(self.dt / self.time_scale if self.time_scale > 0 else 0)
+            if limits.kind == "copter":
+                self._landed(None)
+        finally:
             self._task = None

@@ -26,8 +26,12 @@ against real ArduPilot"):
   WP_LOITER_RAD (L1's loiter law) for its time once on the circle.
 
 Both fly the position items in mission order (TAKEOFF, WAYPOINT,
-LOITER_TIME, LAND, ...), follow DO_JUMP and honour DO_CHANGE_SPEED; RTL and
-the other DO_ commands are not flown.
+LOITER_TIME, LAND, ...), follow DO_JUMP and honour DO_CHANGE_SPEED; the
+other DO_ commands are not flown. RTL flies straight home as ArduPilot's
+RTL does: the copter stops, climbs to RTL_ALT when below it, returns at the
+higher altitude and lands at home; the plane turns for home at
+RTL_ALTITUDE (climbing or sinking on the way) and circles home at its RTL
+radius for RTL_CIRCLES_MODELLED turns, then holds there.
 """
 
 from __future__ import annotations
@@ -38,8 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from companion.geo.geodesy import GeoPoint, to_enu, to_geodetic
-from companion.mavlink.items import MissionItem
+from companion.geo.geodesy import GeoPoint, to_geodetic
 
 G = 9.80665
 # ArduCopter SITL, fitted (bench/sim_calibration.py): the rounded corner passes this fraction of
@@ -55,6 +58,7 @@ PLANE_BANK_CAP_DEG = 50.0
 PLANE_ROLL_RATE_DEG_S = 60.0
 PLANE_ROLL_TAU_S = 0.6
 PLANE_STEP_S = 0.05  # the plane's integration step
+RTL_CIRCLES_MODELLED = 2  # the plane's circles at home after RTL (the real one circles until told otherwise)
 
 
 @dataclass(frozen=True)
@@ -76,6 +80,14 @@ class Limits:
     roll_rate_rad_s: float = math.radians(PLANE_ROLL_RATE_DEG_S)
     roll_tau_s: float = PLANE_ROLL_TAU_S
     ground_speed_factor: float = PLANE_GROUND_SPEED_FACTOR  # plane: ground speed / commanded airspeed
+    rtl_alt_m: float | None = None  # copter RTL_ALT, plane RTL_ALTITUDE (None: the altitude it is at)
+    rtl_loiter_radius_m: float = 60.0  # plane: RTL_RADIUS, else WP_LOITER_RAD
+
+    def rtl_up_m(self, up_m: float) -> float:
+        """The altitude RTL returns at from `up_m`: a copter only climbs to RTL_ALT, a plane goes to it."""
+        if self.rtl_alt_m is None:
+            return up_m
+        return max(up_m, self.rtl_alt_m) if self.kind == "copter" else self.rtl_alt_m
 
     @property
     def turn_rate_rad_s(self) -> float:
@@ -124,81 +136,6 @@ class NavItem:
 
 def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
-
-
-def mission_targets(items: list[MissionItem], home: GeoPoint) -> list[tuple[int, tuple[float, float, float]]]:
-    """(seq, ENU target) of each position item after home; relative frames are above home."""
-    out: list[tuple[int, tuple[float, float, float]]] = []
-    rows: list[tuple[float, float, float]] = []
-    seqs: list[int] = []
-    for item in items[1:]:
-        if not (item.is_position and item.is_global):
-            continue
-        if item.frame in (mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_INT):
-            alt = item.alt_m
-        else:
-            alt = home.alt_m + item.alt_m
-        if item.command in (mavlink.MAV_CMD_NAV_LAND, mavlink.MAV_CMD_NAV_VTOL_LAND):
-            alt = home.alt_m
-        lat, lon = item.lat_deg, item.lon_deg
-        if (
-            item.command in (mavlink.MAV_CMD_NAV_TAKEOFF, mavlink.MAV_CMD_NAV_VTOL_TAKEOFF)
-            and lat == 0
-            and lon == 0
-        ):
-            lat, lon = (rows[-1][0], rows[-1][1]) if rows else (home.lat_deg, home.lon_deg)
-        rows.append((lat, lon, alt))
-        seqs.append(item.seq)
-    if rows:
-        enu = to_enu(np.array(rows), home)
-        out = [(s, (float(e), float(n), float(u))) for s, (e, n, u) in zip(seqs, enu)]
-    return out
-
-
-MAX_JUMPS = 100  # DO_JUMPs followed in one flight (a repeat count of -1 repeats forever)
-
-
-def nav_items(items: list[MissionItem], home: GeoPoint) -> list[NavItem]:
-    """The position items in the order flown (DO_JUMP followed) with what the model needs of each."""
-    targets = dict(mission_targets(items, home))
-    index = {item.seq: i for i, item in enumerate(items)}
-    out: list[NavItem] = []
-    speed: float | None = None
-    jumps_left: dict[int, int] = {}
-    jumps = 0
-    i = 1
-    while i < len(items):
-        item = items[i]
-        i += 1
-        p = item.params
-        if item.command == mavlink.MAV_CMD_DO_JUMP:
-            left = jumps_left.setdefault(item.seq, int(p[1]))
-            target = index.get(int(p[0]))
-            if target is not None and left != 0 and jumps < MAX_JUMPS:
-                jumps_left[item.seq] = left - 1 if left > 0 else left
-                jumps += 1
-                i = target
-            continue
-        if item.command == mavlink.MAV_CMD_DO_CHANGE_SPEED and p[1] > 0:
-            speed = float(p[1])
-            continue
-        if item.seq not in targets:
-            continue
-        waypoint = item.command == mavlink.MAV_CMD_NAV_WAYPOINT
-        loiter = item.command == mavlink.MAV_CMD_NAV_LOITER_TIME
-        out.append(
-            NavItem(
-                item.seq,
-                item.command,
-                targets[item.seq],
-                accept_m=float(int(p[1]) & 0xFF) if waypoint and p[1] > 0 else 0.0,
-                hold_s=max(0.0, float(p[0])) if waypoint or loiter else 0.0,
-                loiter_radius_m=float(p[2]) if loiter else 0.0,
-                speed_mps=speed,
-            )
-        )
-        speed = None
-    return out
 
 
 def turn_angle(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
@@ -269,18 +206,25 @@ def _copter_legs(nav: list[NavItem], limits: Limits, start: State) -> list[tuple
     pos = np.array([start.east_m, start.north_m, start.up_m])
     raw: list[tuple[int, np.ndarray, float, bool, float]] = []  # seq, end, hold, may blend, speed
     speed = limits.speed_mps
-    for item in nav:
+    for k, item in enumerate(nav):
         if item.speed_mps is not None:
             speed = item.speed_mps
         end = np.array(item.target)
+        then = nav[k + 1].command if k + 1 < len(nav) else None
         if item.command in (mavlink.MAV_CMD_NAV_TAKEOFF, mavlink.MAV_CMD_NAV_VTOL_TAKEOFF):
+            # a climb where the vehicle is (an RTL's climb too, whose target is home)
             end = np.array([pos[0], pos[1], item.target[2]])
             raw.append((item.seq, end, 0.0, False, speed))
         elif item.command in (mavlink.MAV_CMD_NAV_LAND, mavlink.MAV_CMD_NAV_VTOL_LAND):
             raw.append((item.seq, np.array([end[0], end[1], pos[2]]), 0.0, False, speed))
             raw.append((item.seq, end, 0.0, False, speed))
-        else:
+        else:  # ArduCopter stops before an RTL: it flies no corner into it
             blend = item.command == mavlink.MAV_CMD_NAV_WAYPOINT and item.hold_s <= 0
+            blend = blend and then not in (
+                mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+                mavlink.MAV_CMD_NAV_TAKEOFF,
+                mavlink.MAV_CMD_NAV_VTOL_TAKEOFF,
+            )
             raw.append((item.seq, end, item.hold_s, blend, speed))
         pos = raw[-1][1]
     legs: list[_Leg] = []
@@ -540,33 +484,12 @@ def fly_plane(
     return states
 
 
-# ---------------------------------------------------------------- both
-
-
-def fly_states(
-    items: list[MissionItem],
-    home: GeoPoint,
-    limits: Limits,
-    dt: float = 0.2,
-    start: State = State(),
-    max_time_s: float = 7200.0,
+def fly_nav(
+    nav: list[NavItem], limits: Limits, dt: float = 0.2, start: State = State(), max_time_s: float = 7200.0
 ) -> list[tuple[State, int]]:
-    """(state, target seq) every `dt` seconds flying `items` (seq 0 = home) from `start`."""
-    nav = nav_items(items, home)
+    """The copter's or the plane's track through `nav`, by `limits.kind`."""
     fly_fn = fly_copter if limits.kind == "copter" else fly_plane
     return fly_fn(nav, limits, dt, start, max_time_s)
-
-
-def fly(
-    items: list[MissionItem],
-    home: GeoPoint,
-    limits: Limits,
-    dt: float = 0.2,
-    start: State = State(),
-    max_time_s: float = 7200.0,
-) -> list[TrackPoint]:
-    """The track of flying `items` (seq 0 = home) from `start`, recorded every step."""
-    return to_track(fly_states(items, home, limits, dt, start, max_time_s), home)
 
 
 def to_track(states: list[tuple[State, int]], home: GeoPoint) -> list[TrackPoint]:

@@ -41,6 +41,7 @@ class Profile:
     mav_type: int
     params: tuple[tuple[str, float, int], ...]
     custom_mode_auto: int  # ArduPilot's AUTO mode number for this vehicle
+    custom_mode_rtl: int = 6  # ArduPilot's RTL mode number (Copter 6, Plane 11)
 
     def limits(self, values: dict[str, float]) -> Limits:
         """Speed, turning, acceptance and navigation constants from the current parameter values."""
@@ -52,6 +53,11 @@ class Profile:
                 speed = float(values["TRIM_ARSPD_CM"]) / 100.0
                 roll = math.radians(float(values["LIM_ROLL_CD"]) / 100.0)
             radius = speed**2 / (G * math.tan(roll))
+            if "RTL_ALTITUDE" in values:
+                rtl_alt = float(values["RTL_ALTITUDE"])
+            else:
+                rtl_alt = float(values.get("ALT_HOLD_RTL", -1)) / 100.0
+            loiter = abs(float(values.get("WP_LOITER_RAD", 60)))
             return Limits(
                 speed,
                 radius,
@@ -61,8 +67,10 @@ class Profile:
                 kind="plane",
                 l1_period_s=float(values.get("NAVL1_PERIOD", 17.0)),
                 l1_damping=float(values.get("NAVL1_DAMPING", 0.75)),
-                loiter_radius_m=abs(float(values.get("WP_LOITER_RAD", 60))),
+                loiter_radius_m=loiter,
                 roll_limit_rad=roll,
+                rtl_alt_m=rtl_alt if rtl_alt >= 0 else None,
+                rtl_loiter_radius_m=abs(float(values.get("RTL_RADIUS", 0))) or loiter,
             )
         speed = float(values["WPNAV_SPEED"]) / 100.0
         accel = float(values["WPNAV_ACCEL"]) / 100.0
@@ -75,6 +83,7 @@ class Profile:
             float(values["WPNAV_RADIUS"]) / 100.0,
             kind="copter",
             accel_mps2=accel,
+            rtl_alt_m=float(values.get("RTL_ALT", 0)) / 100.0 or None,
         )
 
 
@@ -97,10 +106,15 @@ PLANE = Profile(
             ("WP_LOITER_RAD", 60, I16),
             ("NAVL1_PERIOD", 17.0, F),
             ("NAVL1_DAMPING", 0.75, F),
+            ("RTL_ALTITUDE", 100.0, F),
+            ("RTL_RADIUS", 0, I16),
+            ("RTL_AUTOLAND", 0, I8),
+            ("RALLY_INCL_HOME", 0, I8),
         ]
         + _FENCE
     ),
     custom_mode_auto=10,
+    custom_mode_rtl=11,
 )
 
 PLANE_LEGACY = Profile(  # ArduPlane before 4.5: centidegrees and cm/s
@@ -122,10 +136,13 @@ PLANE_LEGACY = Profile(  # ArduPlane before 4.5: centidegrees and cm/s
             ("WP_LOITER_RAD", 60, I16),
             ("NAVL1_PERIOD", 17.0, F),
             ("NAVL1_DAMPING", 0.75, F),
+            ("ALT_HOLD_RTL", 10000, I32),
+            ("RTL_RADIUS", 0, I16),
         ]
         + _FENCE
     ),
     custom_mode_auto=10,
+    custom_mode_rtl=11,
 )
 
 COPTER = Profile(
@@ -140,6 +157,8 @@ COPTER = Profile(
             ("WPNAV_SPEED_UP", 250.0, F),
             ("WPNAV_SPEED_DN", 150.0, F),
             ("ANGLE_MAX", 3000, I16),
+            ("RTL_ALT", 1500, I32),
+            ("RALLY_INCL_HOME", 1, I8),
         ]
         + _FENCE
     ),

@@ -31,7 +31,7 @@ from companion.mavlink.items import FENCE, MISSION, RALLY, MissionItem
 from companion.mavlink.link import Link, Message
 from companion.mavlink.signing import SigningConfig
 from companion.mavlink.transport import open_transport, parse_url
-from companion.sim import kinematics
+from companion.sim import kinematics, nav
 from companion.sim.faults import Faults, FaultyTransport
 from companion.sim.flight_modes import FlightModes
 from companion.sim.mission_server import MissionServer, MissionServerConfig
@@ -216,7 +216,7 @@ class SimVehicle:
 
     def fly_now(self, dt: float = 0.2) -> list[kinematics.TrackPoint]:
         """The whole stored mission flown in simulated time at once (no sockets, no waiting)."""
-        return kinematics.fly(self.mission, self.home, self.limits(), dt)
+        return kinematics.to_track(nav.fly_states(self.mission, self.home, self.limits(), dt), self.home)
 
     async def fly_mission(
         self, dt: float = 0.2, time_scale: float = 20.0, max_time_s: float = 7200.0
@@ -226,7 +226,7 @@ class SimVehicle:
         The mission is read once at the start; the flown track is recorded in
         `self.track` (and returned).
         """
-        states = kinematics.fly_states(self.mission, self.home, self.limits(), dt, self.state, max_time_s)
+        states = nav.fly_states(self.mission, self.home, self.limits(), dt, self.state, max_time_s)
         self.auto = True
         flown: list[tuple[kinematics.State, int]] = states[:1]
         try:
