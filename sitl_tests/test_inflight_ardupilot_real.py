@@ -229,17 +229,51 @@ def test_replan_goes_round_a_new_circle_across_the_current_leg(tmp_path, vehicle
 AUTO = {"copter": 3, "plane": 10}
 
 
+def rtl_rerouted(gcs, rec: Record, service: ServiceProcess, fence, vehicle: str) -> None:
+    """RTL switched on by the ground station on the last lane, near the far corner, where the straight way
+    home crosses the L-shaped zone: the service (`[inflight] return_route`, the default) holds the vehicle,
+    plans the way home and resumes in AUTO; the flown return keeps the margin and ends at home."""
+    margin = MARGIN_M[vehicle]
+    assert pump(gcs, rec, lambda: rec.east_north[0] > 900 and rec.east_north[1] > 760, 120), rec.east_north
+    set_speedup(gcs, REACTION_SPEEDUP, rec)  # before the switch: the service reacts in wall time
+    # flown westward along north 1050 m, from x 560 m to the corner the straight way home crosses the L
+    assert pump(gcs, rec, lambda: rec.east_north[1] > 1000 and rec.east_north[0] < 850, 60), rec.east_north
+    here, row, t_rtl = rec.east_north, len(rec.rows), time.monotonic()
+    gcs.set_mode("RTL")
+
+    def outcome() -> bool:
+        return bool(service.count("RTL: the straight way home crossed") or service.count("RTL not rerouted"))
+
+    decided = pump(gcs, rec, outcome, 30)
+    rerouted = service.count("RTL: the straight way home crossed")
+    modes = [(round(t - t_rtl, 1), m) for t, m in rec.modes if t >= t_rtl]
+    set_speedup(gcs, SPEEDUP[vehicle], rec)
+    home = pump(gcs, rec, lambda: finished(rec, vehicle, 0) and len(rec.rows) > row + 50, 300)
+    clr = clearance(rec, fence, row)
+    print(
+        f"real Ardu{vehicle.capitalize()} RTL at ({here[0]:.0f} E, {here[1]:.0f} N): modes after the switch "
+        f"{modes[:4]} (wall s, x{REACTION_SPEEDUP:g}); closest approach on the way home "
+        f"{clr.least_exclusion_m:.1f} m (margin {margin:g}): {clr.describe()}; home {home}"
+    )
+    assert decided and rerouted, "".join(service.lines()[-30:])
+    assert clr.least_exclusion_m >= margin - 1.0, clr.describe()
+    assert clr.outside_inclusion == 0
+    assert home, f"not home: {rec.east_north}"
+
+
 @pytest.mark.parametrize("vehicle", ["copter", "plane"])
 def test_fence_change_clear_of_the_route_ahead_keeps_the_current_item_on_real_ardupilot(tmp_path, vehicle):
     """A circle on a lane already flown changes the operator's plan but not the route ahead: no hold, no
-    upload, MISSION_CURRENT goes on in order, a NOTICE says the mission was kept."""
+    upload, MISSION_CURRENT goes on in order, a NOTICE says the mission was kept. The same flight then
+    returns by an RTL the service reroutes round the zones (`rtl_rerouted`)."""
     sitl, service, plan = fly_planned_survey(tmp_path, vehicle, "replan")
     try:
         gcs, rec = sitl.gcs, Record()
         assert pump(gcs, rec, lambda: rec.east_north[1] > 600 and rec.alt_m > 30, 120), rec.east_north
         uploads = service.count("uploaded and verified")
         modes_before = len(rec.modes)
-        assert upload_fence(gcs, rec, list(plan.fence) + [exclusion_circle(500.0, 150.0, 30.0)])
+        fence = list(plan.fence) + [exclusion_circle(500.0, 150.0, 30.0)]
+        assert upload_fence(gcs, rec, fence)
         t_fence = time.monotonic()
         said = pump(gcs, rec, lambda: rec.said("geoplan", t_fence) is not None, 20)
         pump(gcs, rec, lambda: False, 3.0)
@@ -257,6 +291,7 @@ def test_fence_change_clear_of_the_route_ahead_keeps_the_current_item_on_real_ar
             f"the mode changed: {rec.modes[modes_before:]}"
         )
         assert seqs == sorted(seqs), f"the mission index went back: {seqs}"
+        rtl_rerouted(gcs, rec, service, fence, vehicle)
     finally:
         service.stop()
         sitl.stop()

@@ -20,7 +20,7 @@ from companion.geo.geodesy import horizontal_to_enu, to_enu
 from companion.geo.track import segments_break, track_clearance
 from companion.mavlink.commands import command_long
 from companion.mavlink.items import FENCE, MISSION, MissionItem
-from companion.service.service import PassStatus, plan_once
+from companion.service.service import PassStatus, Service, plan_once
 from companion.sim import SimConfig, SimVehicle
 from companion.sitl import survey
 
@@ -140,3 +140,51 @@ async def test_a_straight_rtl_switch_crosses_where_the_pass_warned(start_sim, tm
         assert (closest < world.clearance_m - 0.5) == predicted, figures
     print("RTL switched at seq, closest approach on the way home, predicted to cross:", figures)
     assert any(pred for _, _, pred in figures)
+
+
+async def test_the_service_reroutes_an_rtl_switched_on_at_the_far_corner(start_sim, tmp_path, connect_to):
+    """The service (default configuration) watching the copter that flies its survey: the ground station
+    switches to RTL at the far corner; the service holds, plans the way home round the L-shaped zone,
+    uploads it and resumes; the copter lands at home keeping the margin all the way."""
+    sim = await start_sim(SimConfig(profile="copter", home=survey.HOME))
+    sim.set_param("FENCE_TYPE", 5)
+    sim.set_plan(FENCE, survey.fence_items())
+    sim.set_plan(MISSION, survey.mission_items(survey.COPTER))
+    sim.flight.time_scale = 20.0
+    service = Service(fast_config(f"udpout:127.0.0.1:{sim.address[1]}", tmp_path / "backups"))
+    stop = asyncio.Event()
+    task = asyncio.create_task(service.run(stop))
+    try:
+        async with asyncio.timeout(30):
+            while len(service.passes) < 1:
+                await asyncio.sleep(0.05)
+        assert service.passes[0].status is PassStatus.UPLOADED
+        world = service.passes[0].planned.world
+        assert sim.flight.arm() == mavlink.MAV_RESULT_ACCEPTED
+        assert sim.flight.mission_start() == mavlink.MAV_RESULT_ACCEPTED
+        async with asyncio.timeout(60):
+            while np.hypot(sim.state.east_m - 1000.0, sim.state.north_m - 1050.0) > 30.0:
+                await asyncio.sleep(0.01)
+        conn = await connect_to(sim)
+        start = len(sim.flight.track)
+        await command_long(
+            conn.link,
+            (conn.autopilot.system_id, conn.autopilot.component_id),
+            mavlink.MAV_CMD_DO_SET_MODE,
+            (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, sim.profile.custom_mode_rtl),
+            timeout_s=1.0,
+            retries=3,
+        )
+        async with asyncio.timeout(120):
+            while sim.flight.armed:
+                await asyncio.sleep(0.05)
+    finally:
+        stop.set()
+        await asyncio.wait_for(task, 10)
+    home_track = enu_of(sim.flight.track[start:])
+    got = track_clearance(world, home_track)
+    rerouted = [p for p in service.passes if "RTL rerouted" in p.report.text]
+    print(f"RTL at the far corner, rerouted by the service: closest {got.least_exclusion_m:.1f} m")
+    assert rerouted and rerouted[-1].status is PassStatus.UPLOADED, [p.report.log for p in service.passes]
+    assert got.least_exclusion_m >= world.clearance_m - 1.0 and got.outside_inclusion == 0
+    assert np.hypot(*home_track[-1][:2]) < 1.0 and sim.flight.landed_seq == sim.mission[-1].seq

@@ -71,6 +71,7 @@ SANE: dict[str, st.SearchStrategy[Any]] = {
     "backup.dir": st.sampled_from(["geoplan-backups", "/var/lib/geoplan/backups"]),
     "backup.keep": st.integers(0, 200),
     "inflight.policy": st.sampled_from(["defer", "refuse", "replan"]),
+    "inflight.return_route": st.booleans(),
 }
 KNOWN = {f"{s}.{f.name}": f for s, cls in _SECTIONS.items() for f in fields(cls)}
 ENUMS = {"inflight.policy": {"defer", "refuse", "replan"}, "planning.method": set(methods())}

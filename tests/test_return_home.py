@@ -219,3 +219,36 @@ def test_the_operator_is_warned_in_one_short_line_and_told_why_in_the_log():
     assert "RTL_ALT=3000" in got.log and "flies straight across exclusion polygon" in got.log
     assert report.returns(check_returns(world_of(), [LANE], ReturnSettings(None, True, 0.0))) is None
     assert math.isfinite(check_returns(world, [LANE], ReturnSettings(None, True, 0.0)).route_m)
+
+
+# ---------------------------------------------------------------- the service's watch of RTL
+
+
+def flight(mode: str, armed: bool = True, landed=None):
+    from companion.service.flight_state import FlightState, Landed
+
+    return FlightState(armed, mode, mode == "AUTO", 0, 0, landed if landed is not None else Landed.IN_AIR)
+
+
+def test_only_entering_rtl_in_the_air_is_taken_over():
+    from companion.service.flight_state import Landed
+    from companion.service.return_watch import entered_rtl
+
+    assert entered_rtl("AUTO", flight("RTL")) and entered_rtl(None, flight("AUTO.RTL"))
+    assert not entered_rtl("RTL", flight("RTL"))  # already in it: an RTL handed back stays
+    assert not entered_rtl("AUTO", flight("SMART_RTL"))  # retraces the flown path
+    assert not entered_rtl("AUTO", flight("AUTO_RTL"))  # the mission's landing sequence
+    assert not entered_rtl("AUTO", flight("RTL", landed=Landed.ON_GROUND))
+
+
+def test_the_way_home_goes_to_the_nearest_rally_point_and_names_what_it_crosses():
+    from companion.service.return_watch import way_home
+
+    world = world_of(polygon(SQUARE))
+    here = np.array([300.0, 0.0])
+    straight = way_home(world, here, np.zeros((0, 2)), include_home=True)
+    assert straight.destination == (0.0, 0.0) and straight.blockers == (world.zones[0].describe(),)
+    beside = way_home(world, here, np.array([[320.0, 40.0], [-500.0, 0.0]]), include_home=True)
+    assert beside.destination == (320.0, 40.0) and beside.blockers == ()
+    far_rally = way_home(world, here, np.array([[-500.0, 0.0]]), include_home=False)
+    assert far_rally.destination == (-500.0, 0.0) and far_rally.blockers

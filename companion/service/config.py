@@ -21,6 +21,7 @@ every field is in docs/deploy.md.
 
     [inflight]
     policy = "replan"             # or "defer", "refuse"
+    return_route = true           # reroute an RTL whose straight way home crosses a zone
 """
 
 from __future__ import annotations
@@ -84,6 +85,7 @@ class InflightConfig:
     """What a change while the vehicle flies does (companion.service.inflight, docs/deploy.md "In flight")."""
 
     policy: str = "replan"  # "replan": round a new zone, from where it flies; "defer": once landed; "refuse"
+    return_route: bool = True  # an RTL whose straight way home crosses a zone is rerouted (return_watch.py)
 
 
 @dataclass(frozen=True)

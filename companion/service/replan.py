@@ -67,7 +67,7 @@ from companion.service.route_ahead import clear_of, disk_blockers, disk_clear, n
 from companion.service.snapshot import read_plans
 from companion.transfer.compare import plans_equal
 from companion.transfer.vehicle_form import from_vehicle, has_home_item
-from companion.transfer.verified import UploadStatus, upload_verified
+from companion.transfer.verified import UploadOutcome, UploadStatus, upload_verified
 
 log = logging.getLogger("geoplan.service")
 
@@ -210,6 +210,27 @@ def no_hold(detail: str) -> report.Report:
 
 
 # ---------------------------------------------------------------- the commands
+
+
+async def upload_backed_up(
+    conn: Connection,
+    config: Any,
+    items: list[MissionItem],
+    original: list[MissionItem],
+    home: GeoPoint,
+    fence: list[MissionItem],
+) -> UploadOutcome:
+    """`items` uploaded and verified, the vehicle's `original` backed up first, as the config says."""
+    return await upload_verified(
+        conn.mission,
+        items,
+        backup_dir=config.backup.dir,
+        original=original,
+        home=home,
+        fence=fence,
+        config=config.upload,
+        keep_backups=config.backup.keep,
+    )
 
 
 async def _mode(conn: Connection, custom_mode: int) -> None:
@@ -440,16 +461,7 @@ async def _replan(
     ) - off  # else it may have moved on
     items = planned.items_for(snap.autopilot)
     try:
-        outcome = await upload_verified(
-            conn.mission,
-            items,
-            backup_dir=config.backup.dir,
-            original=snap.mission,
-            home=snap.home,
-            fence=snap.fence,
-            config=config.upload,
-            keep_backups=config.backup.keep,
-        )
+        outcome = await upload_backed_up(conn, config, items, snap.mission, snap.home, snap.fence)
     except (LinkError, OSError) as exc:
         return "failed", await _safe(conn, hold, f"upload: {exc}"), planned
     if outcome.status is not UploadStatus.UPLOADED:

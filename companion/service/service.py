@@ -52,7 +52,7 @@ from companion.planning.leg_planner import LegPlanner, vehicle_limits
 from companion.planning.limits import LimitsError, VehicleKind, VehicleLimits
 from companion.planning.mission import MissionPlanError, PlannedMission, plan_mission
 from companion.planning.return_home import ReturnCheck, check_returns, rally_enu, return_settings
-from companion.service import inflight, own_uploads, replan, report, zone_ahead
+from companion.service import inflight, own_uploads, replan, report, return_watch, zone_ahead
 from companion.service.config import ServiceConfig
 from companion.service.flight_state import FLIGHT_STREAMS_HZ, read_flight_state
 from companion.service.inflight import Verdict
@@ -156,13 +156,8 @@ def plan_vehicle(snap: Snapshot, config: ServiceConfig, source: list[MissionItem
     except MissionPlanError as exc:
         raise PlanRefused(str(exc)) from exc
     summary = report.summarize(planned, world)
-    returns = check_returns(
-        world,
-        planned.legs,
-        home_return,
-        rally_enu(snap.rally, snap.home),
-        include_home=snap.params.get("RALLY_INCL_HOME", 1.0) != 0.0,
-    )
+    include_home = snap.params.get("RALLY_INCL_HOME", 1.0) != 0.0  # ArduPilot: home is a rally point
+    returns = check_returns(world, planned.legs, home_return, rally_enu(snap.rally, snap.home), include_home)
     return Planned(world, limits, planned, summary, time.perf_counter() - t0, returns)
 
 
@@ -220,6 +215,8 @@ class _Memory:
     unanswered: int = 0  # watch polls in a row without a MISSION_COUNT
     uploads: list[tuple[list[MissionItem], list[MissionItem]]] = field(default_factory=list)  # own_uploads
     zone_watch: zone_ahead.ZoneWatch | None = None  # a route left as it was in flight: zones ahead told
+    rally: list[MissionItem] = field(default_factory=list)  # rally points as last read
+    mode: str | None = None  # the flight mode at the last watch poll (return_watch: RTL entered)
 
 
 UNANSWERED_POLLS = 5  # then the link is taken as broken and reconnected
@@ -260,7 +257,7 @@ class Service:
         source = mine if mine is not None else snap.mission_with_home
         mem.seen_mission, mem.seen_fence = list(snap.mission), list(snap.fence)
         mem.mission_id, mem.fence_id = snap.mission_id, snap.fence_id
-        mem.home, mem.params = snap.home, snap.params
+        mem.home, mem.params, mem.rally = snap.home, snap.params, list(snap.rally)
         mem.counts = (len(snap.mission), len(snap.fence))
         log.info(
             "vehicle: %s %s, %d parameters, home %.7f %.7f %.1f m, fence %d items, mission %d items%s",
@@ -522,6 +519,8 @@ class Service:
                     await self.one_pass(conn, why=self.memory.deferred)
             if self.memory.zone_watch is not None:
                 await self._warn_ahead(conn)
+            if self.config.inflight.return_route and (done := await return_watch.watch(conn, self)):
+                self._finish(conn, PassResult(PassStatus(done[0]), done[1]))
 
     async def _replan(self, conn: Connection, why: str) -> None:
         """The in-flight reaction where it applies (`replan.react`), else a pass; then, where the route

@@ -263,8 +263,7 @@ class FlightModes:
                     self._flying = True  # holds at the last item, still in the air
                 break
         finally:
-            sim.auto = False
-            self._task = None
+            self._forget_task()
 
     def _landed(self, seq: int | None) -> None:
         self.sim.state = replace(self.sim.state, up_m=0.0)
@@ -286,4 +285,10 @@ class FlightModes:
             if limits.kind == "copter":
                 self._landed(None)
         finally:
+            self._forget_task()
+
+    def _forget_task(self) -> None:
+        """A flight that ends forgets itself, not the flight a mode change has started since."""
+        if self._task is asyncio.current_task():
             self._task = None
+            self.sim.auto = False
