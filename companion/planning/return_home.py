@@ -98,6 +98,20 @@ def return_settings(kind: VehicleKind, params: Mapping[str, float]) -> ReturnSet
 # ---------------------------------------------------------------- what a straight return would cross
 
 
+def includes_home(params: Mapping[str, float]) -> bool:
+    """Whether an RTL may go home when rally points exist (ArduPilot's RALLY_INCL_HOME; PX4: always)."""
+    return params.get("RALLY_INCL_HOME", 1.0) != 0.0
+
+
+def rtl_destinations(rally_xy: np.ndarray, include_home: bool) -> tuple[np.ndarray, list[str]]:
+    """Where an RTL may go (N x 2 east/north, the nearest is chosen) and their names: the rally points,
+    and home unless rally points exist and home is left out."""
+    with_home = include_home or not len(rally_xy)
+    dests = np.vstack([rally_xy, [[0.0, 0.0]]]) if with_home else rally_xy
+    names = [f"rally point {k + 1}" for k in range(len(rally_xy))] + (["home"] if with_home else [])
+    return dests, names
+
+
 def rally_enu(rally: Sequence[MissionItem], home: GeoPoint) -> np.ndarray:
     """East/north metres of the rally points (N x 2)."""
     if not rally:
@@ -158,9 +172,7 @@ def check_returns(
     legs would cross a zone; rally points in a zone's margin; a fixed wing's circle at its destination."""
     c = world.clearance_m
     rally_xy = np.asarray(rally_xy_m, dtype=float).reshape(-1, 2) if len(rally_xy_m) else np.zeros((0, 2))
-    with_home = include_home or not len(rally_xy)  # ArduPilot's RALLY_INCL_HOME; no rally point: home
-    dests = np.vstack([rally_xy, [[0.0, 0.0]]]) if with_home else rally_xy
-    names = [f"rally point {k + 1}" for k in range(len(rally_xy))] + (["home"] if with_home else [])
+    dests, names = rtl_destinations(rally_xy, include_home)
     rally_problems = tuple(
         f"rally point {k + 1} ({x:.0f} E, {y:.0f} N m) is {why}"
         for k, (x, y) in enumerate(rally_xy)

@@ -50,7 +50,13 @@ from companion.planning.corner_cut import corner_buffer_m, with_turn_acceptance
 from companion.planning.leg_planner import LegPlanner, vehicle_limits
 from companion.planning.limits import LimitsError, VehicleKind, VehicleLimits
 from companion.planning.mission import LegFailure, PlannedMission
-from companion.planning.return_home import rally_enu, return_settings
+from companion.planning.return_home import (
+    TOLERANCE_M,
+    includes_home,
+    rally_enu,
+    return_settings,
+    rtl_destinations,
+)
 from companion.service import inflight, report
 from companion.service.flight_state import FlightState, is_plane, read_flight_state
 from companion.service.replan import _enu, _held, _mode, _set_current, hold_for, upload_backed_up
@@ -62,7 +68,6 @@ log = logging.getLogger("geoplan.service")
 
 RTL_MODES = frozenset({"RTL", "AUTO.RTL"})  # ArduPilot's RTL, PX4's return
 COPTER_RTL, PLANE_RTL, PX4_AUTO_RTL = 6, 11, (4 << 16) | (5 << 24)
-TOLERANCE_M = 0.5
 
 
 @dataclass(frozen=True)
@@ -77,7 +82,7 @@ class WayHome:
 def way_home(world: FenceWorld, here: np.ndarray, rally_xy: np.ndarray, include_home: bool) -> WayHome:
     """The autopilot's RTL destination from `here` (the nearest rally point, or home) and the zones the
     straight flight there enters or comes within the clearance of."""
-    dests = np.vstack([rally_xy, [[0.0, 0.0]]]) if include_home or not len(rally_xy) else rally_xy
+    dests, _ = rtl_destinations(rally_xy, include_home)
     dest = dests[int(np.argmin(np.linalg.norm(dests - here[:2], axis=1)))]
     broken = segments_break(world, here[None, :2], dest[None, :], world.clearance_m - TOLERANCE_M)[:, 0]
     names = tuple(world.zones[i].describe() for i in np.flatnonzero(broken))
@@ -136,8 +141,8 @@ async def take_over(conn: Connection, service: Any, state: FlightState) -> tuple
     world = inflight.world_of(mem.seen_fence, mem.home, mem.params, config)
     if world is None or not world.zones:
         return None
-    include_home = mem.params.get("RALLY_INCL_HOME", 1.0) != 0.0
-    home_way = way_home(world, _enu(state, mem.home), rally_enu(mem.rally or [], mem.home), include_home)
+    rally_xy = rally_enu(mem.rally or [], mem.home)
+    home_way = way_home(world, _enu(state, mem.home), rally_xy, includes_home(mem.params))
     if not home_way.blockers:
         log.info("RTL seen at %.0f m E, %.0f m N: the straight way home is clear", *home_way.here)
         return None

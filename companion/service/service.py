@@ -47,11 +47,11 @@ from companion.mavlink.mission_count import plan_count
 from companion.mavlink.params import ParamConfig
 from companion.mavlink.signing import SigningConfig
 from companion.mavlink.telemetry import MissionCurrent
+from companion.planning import return_home
 from companion.planning.corner_cut import corner_buffer_m, with_turn_acceptance
 from companion.planning.leg_planner import LegPlanner, vehicle_limits
 from companion.planning.limits import LimitsError, VehicleKind, VehicleLimits
 from companion.planning.mission import MissionPlanError, PlannedMission, plan_mission
-from companion.planning.return_home import ReturnCheck, check_returns, rally_enu, return_settings
 from companion.service import inflight, own_uploads, replan, report, return_watch, zone_ahead
 from companion.service.config import ServiceConfig
 from companion.service.flight_state import FLIGHT_STREAMS_HZ, read_flight_state
@@ -97,7 +97,9 @@ class Planned:
     mission: PlannedMission
     summary: report.PlanSummary
     plan_s: float
-    returns: ReturnCheck | None = None  # where the autopilot's own straight return would cross a zone
+    returns: return_home.ReturnCheck | None = (
+        None  # where the autopilot's own straight return would cross a zone
+    )
 
     def items_for(self, autopilot: Autopilot) -> list[MissionItem]:
         """The items to upload in the vehicle's numbering (PX4: without the home item mission.py works
@@ -143,7 +145,7 @@ def plan_vehicle(snap: Snapshot, config: ServiceConfig, source: list[MissionItem
         # clearance (companion/planning/corner_cut.py, fitted to flights on the real autopilots).
         cut = corner_buffer_m(limits.kind, snap.params, limits.speed_ms)
         leg_planner = LegPlanner(world, limits.r1_m, limits.r2_m, config.planning.method, cut)
-        home_return = return_settings(limits.kind, snap.params)
+        home_return = return_home.return_settings(limits.kind, snap.params)
         planned = plan_mission(mission, snap.home, leg_planner, home_return.z_from)
         if limits.kind is VehicleKind.ARDUPLANE:
             # ArduPlane honours a waypoint's acceptance radius: the planned corners are turned late
@@ -156,8 +158,8 @@ def plan_vehicle(snap: Snapshot, config: ServiceConfig, source: list[MissionItem
     except MissionPlanError as exc:
         raise PlanRefused(str(exc)) from exc
     summary = report.summarize(planned, world)
-    include_home = snap.params.get("RALLY_INCL_HOME", 1.0) != 0.0  # ArduPilot: home is a rally point
-    returns = check_returns(world, planned.legs, home_return, rally_enu(snap.rally, snap.home), include_home)
+    rally_xy, to_home = return_home.rally_enu(snap.rally, snap.home), return_home.includes_home(snap.params)
+    returns = return_home.check_returns(world, planned.legs, home_return, rally_xy, to_home)
     return Planned(world, limits, planned, summary, time.perf_counter() - t0, returns)
 
 
