@@ -264,3 +264,42 @@ def test_held_by_the_operator_is_replanned_without_a_mode_change_on_real_px4(tmp
     finally:
         service.stop()
         stop(sitl)
+
+
+PX4_AUTO_RTL = (4 << 16) | (5 << 24)
+
+
+def test_rtl_on_the_lane_is_rerouted_round_the_zones_on_real_px4(tmp_path):
+    """The ground station switches the SIH quad to RTL (AUTO.RTL) half way along the lane, where PX4's
+    straight return (RTL_TYPE 0) crosses the L-shaped zone: the service (`[inflight] return_route`, the
+    default) holds it in AUTO.LOITER, plans the way home, uploads it verified and resumes in
+    AUTO.MISSION; the flown return keeps the margin from every zone and ends landed at home."""
+    sitl, service, plan = fly_planned_lane(tmp_path, "quad", None)
+    try:
+        gcs, rec = sitl.gcs, Record()
+        assert gcs is not None
+        assert pump(gcs, rec, lambda: rec.east_north[1] > 700 and rec.east_north[0] > 480, 240), rec.east_north
+        here, row, t_rtl = rec.east_north, len(rec.rows), time.monotonic()
+        main, sub = (PX4_AUTO_RTL >> 16) & 0xFF, (PX4_AUTO_RTL >> 24) & 0xFF
+        sitl.command(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub, wait=False)
+
+        def decided() -> bool:
+            return bool(service.count("RTL: the straight way home crossed") or service.count("RTL not rerouted"))
+
+        assert pump(gcs, rec, decided, 30), service.lines()[-20:]
+        landed = pump(gcs, rec, lambda: rec.disarmed_after_flight, 300)
+        modes = [(round(t - t_rtl, 1), mode_name(m)) for t, m in rec.modes if t >= t_rtl]
+        clr = clearance(rec, list(plan.fence), row)
+        home_m = math.hypot(*rec.east_north)
+        print(
+            f"real PX4 quad RTL at ({here[0]:.0f} E, {here[1]:.0f} N): modes after the switch {modes[:4]} "
+            f"(wall s, x{SPEED_FACTOR:g}); closest approach on the way home {clr.least_exclusion_m:.1f} m "
+            f"(margin {MARGIN_M['quad']:g}): {clr.describe()}; landed {landed} {home_m:.1f} m from home"
+        )
+        assert service.count("RTL: the straight way home crossed"), service.lines()[-20:]
+        assert clr.least_exclusion_m >= MARGIN_M["quad"] - 1.0, clr.describe()
+        assert clr.outside_inclusion == 0
+        assert landed and home_m < 15.0, (landed, rec.east_north)
+    finally:
+        service.stop()
+        stop(sitl)
