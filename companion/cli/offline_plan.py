@@ -99,7 +99,8 @@ async def run_offline_plan(args: argparse.Namespace) -> int:
     try:
         plan = load_plan(args.file)
     except (PlanError, OSError) as exc:
-        raise InputError(f"{name}: {_reason(exc)}") from None
+        reason = _reason(exc)  # the reader may name the file itself
+        raise InputError(reason if name in reason else f"{name}: {reason}") from None
     home = offline.parse_home(args.home) if args.home is not None else None
     if args.params is not None:
         vehicle = offline.from_params(load_params(args.params).params, plan, f"--params {args.params.name}")
