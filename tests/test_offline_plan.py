@@ -362,6 +362,14 @@ def test_unreadable_files_are_one_line(tmp_path, capsys):
     )
 
 
+def test_the_input_is_never_overwritten(tmp_path, capsys):
+    src = write(tmp_path, plan_doc(survey(), polygons=[BOX]))
+    before = src.read_text()
+    code, lines, err = run(["plan", src, "--out", tmp_path / "." / "mission.plan"], capsys)
+    assert_one_line_refusal(code, lines, err, "is the input file")
+    assert src.read_text() == before
+
+
 def test_a_waypoints_file_has_no_fence_to_plan_round(tmp_path, capsys):
     path = tmp_path / "mission.waypoints"
     h = HOME

@@ -96,6 +96,8 @@ async def run_offline_plan(args: argparse.Namespace) -> int:
 
     config = config_from_args(args)
     name = args.file.name
+    if args.out.resolve() == args.file.resolve():
+        raise InputError(f"--out {args.out}: is the input file; write the planned mission to another file")
     try:
         plan = load_plan(args.file)
     except (PlanError, OSError) as exc:
