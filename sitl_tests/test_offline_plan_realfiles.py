@@ -81,7 +81,7 @@ def companion_plan(argv: list[str], capsys) -> tuple[int, list[str], list[str]]:
 
 
 def show(request, capsys, line: str) -> None:
-    """A figure on the terminal under `pytest -s` (the outcomes summed up in docs/files.md)."""
+    """A figure on the terminal under `pytest -s` (the outcomes summed up in docs/offline-plan.md)."""
     if request.config.option.capture == "no":
         with capsys.disabled():
             print(line)
@@ -233,6 +233,6 @@ async def test_planned_real_plans_open_in_mavsdk(tmp_path, start_sim, capsys):
             assert len(theirs.geofence_items) == len(ours.fence), out.name
             assert len(theirs.rally_items) == len(ours.rally), out.name
             assert [m.command for m in theirs.mission_items[1:]] == [it.command for it in ours.mission[1:]]
-        assert len(planned) >= 10  # the real files planned (docs/files.md: the figures)
+        assert len(planned) >= 10  # the real files planned (docs/offline-plan.md: the figures)
     finally:
         sdk.destroy()

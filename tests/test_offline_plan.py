@@ -520,7 +520,7 @@ def test_png_picture(tmp_path, capsys):
 
 
 def test_profile_limits_are_the_documented_ones():
-    """docs/files.md states the profiles' limits: copter 10 m/s, R1 = R2 = 40 m; plane 22 m/s, R1 60 m."""
+    """docs/offline-plan.md states the profiles' limits: copter 10 m/s, R1 = R2 = 40 m; plane 22 m/s, R1 60 m."""
     from companion.planning.limits import VehicleKind, derive_limits
     from companion.planning.offline import profile_params
 

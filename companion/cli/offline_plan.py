@@ -67,7 +67,7 @@ def register_offline_plan(sub: argparse._SubParsersAction) -> None:
         "--profile",
         choices=("copter", "plane"),
         help="ArduCopter's or ArduPlane's defaults as the simulated vehicle has them (companion/sim/"
-        "profiles.py; docs/files.md lists the limits they give); the fence is the file's alone",
+        "profiles.py; docs/offline-plan.md lists the limits they give); the fence is the file's alone",
     )
     p.add_argument(
         "--margin",
