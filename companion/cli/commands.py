@@ -133,12 +133,14 @@ _KINDS = {"mission": MissionType.MISSION, "fence": MissionType.FENCE, "rally": M
 
 def register_plan_commands(sub: argparse._SubParsersAction) -> None:
     for kind in _KINDS:
-        files = ".plan or .waypoints" if kind == "mission" else ".plan"
+        files = {"mission": ".plan or .waypoints", "fence": ".plan, .waypoints or 'lat lon' fence file"}.get(
+            kind, ".plan, .waypoints or MAVProxy RALLY file"
+        )
         p = sub.add_parser(
             kind,
             help=f"download, upload or clear the vehicle's {kind}",
-            description=f"Move the vehicle's {kind} to or from a QGroundControl .plan file"
-            + (" or a Mission Planner .waypoints file" if kind == "mission" else "")
+            description=f"Move the vehicle's {kind} to or from a QGroundControl .plan file or a QGC WPL "
+            f"110 .waypoints file (upload reads every format `companion check` reads: {files})"
             + ". Every item is checked before the first byte is sent"
             + (" (a fence with the service's rules too)" if kind == "fence" else "")
             + f"; the vehicle's {kind} is backed up to geoplan-backups/, the upload is read back "
@@ -209,7 +211,10 @@ async def run_plan_command(args: argparse.Namespace) -> int:
     if args.action == "upload":
         if args.file is None:
             raise CliError(f"{kind} upload needs a FILE")
-        items = _items_of(plans.load_plan(args.file), kind)
+        plan = plans.load_plan(args.file)
+        for note in plans.upload_notes(plan, kind):
+            print(f"companion {kind} upload: note: {args.file}: {note}", file=sys.stderr)
+        items = _items_of(plan, kind)
         if not items:
             raise CliError(f"{args.file}: has no {kind} items")
         validate_items(items, mission_type)  # before connecting: a broken rule sends nothing

@@ -23,6 +23,7 @@ import threading
 from collections.abc import Callable
 from pathlib import Path
 
+from companion.cli.check_command import register_check
 from companion.cli.commands import CliError, Handler, register_params, register_plan_commands, register_sim
 from companion.cli.offline_plan import register_offline_plan
 from companion.cli.options import EXIT_CODES, HelpFormatter, package_version
@@ -34,6 +35,7 @@ REGISTRARS: list[Callable[[argparse._SubParsersAction], None]] = [
     register_params,
     register_plan_commands,
     register_sim,
+    register_check,
     register_service_commands,
     register_offline_plan,
 ]
