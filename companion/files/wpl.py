@@ -39,6 +39,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
 from companion.files.model import Plan, PlanError, home_item, placeholder_home
 from companion.files.values import fmt, geo, short, text_int
 from companion.mavlink.command_ids import (
@@ -182,6 +184,11 @@ def _split(rows: list[_Row], notes: list[str]) -> Plan:
             h = first.item
             home = geo(h.lat_deg, h.lon_deg, h.alt_m, f"waypoints line {first.line} (home)")
             items = [r.item for r in mission]
+            if h.command != CMD_WAYPOINT:
+                notes.append(
+                    f"waypoints line {first.line}: row 0 ({_name(h.command)}) is read as home, as ArduPilot and "
+                    "QGroundControl read row 0 of a QGC WPL 110 file: it is not flown"
+                )
         else:
             stand_in = placeholder_home([r.item for r in mission])
             items = [home_item(stand_in), *(r.item for r in mission)]
@@ -228,6 +235,11 @@ def _closed_rings(fence: list[_Row]) -> list[str]:
             )
         i += len(run)
     return out
+
+
+def _name(command: int) -> str:
+    entry = mavlink.enums["MAV_CMD"].get(command)
+    return entry.name.removeprefix("MAV_CMD_") if entry else f"command {command}"
 
 
 def _kind(command: int) -> str:
