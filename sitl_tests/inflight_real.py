@@ -173,12 +173,20 @@ class ServiceProcess:
     """`companion run --config` in a subprocess; its log lines read by a thread."""
 
     def __init__(
-        self, tmp_path: Path, url: str, margin_m: float, policy: str | None, connection: str = ""
+        self,
+        tmp_path: Path,
+        url: str,
+        margin_m: float,
+        policy: str | None,
+        connection: str = "",
+        inflight: str = "",
     ) -> None:
-        """`policy` None: no `[inflight]` section, the default; `connection`: more `[connection]` lines
-        (e.g. PX4's transfer_timeout_s)."""
+        """`policy` None: no `[inflight]` policy, the default; `connection`: more `[connection]` lines
+        (e.g. PX4's transfer_timeout_s); `inflight`: more `[inflight]` lines (e.g. return_route = false)."""
         config = tmp_path / "geoplan.toml"
-        inflight = f'[inflight]\npolicy = "{policy}"\n\n' if policy is not None else ""
+        if policy is not None:
+            inflight = f'policy = "{policy}"\n{inflight}'
+        inflight = f"[inflight]\n{inflight}\n" if inflight else ""
         config.write_text(
             f'[connection]\nurl = "{url}"\n{connection}\n[planning]\nmargin_m = {margin_m}\n\n'
             f"[watch]\npoll_interval_s = 0.5\n\n{inflight}"

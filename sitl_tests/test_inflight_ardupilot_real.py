@@ -30,7 +30,7 @@ from inflight_real import (
 )
 from pymavlink import mavutil
 
-from companion.files.plans import load_plan
+from companion.files.plans import Plan, load_plan, save_plan
 from companion.sitl.flight import arm
 from companion.sitl.lossy import LossyRelay
 from companion.sitl.survey import exclusion_circle
@@ -41,9 +41,17 @@ REACTION_SPEEDUP = 2.0
 LOSSY_TRANSFER_TIMEOUT_S = 0.3
 
 
-def fly_planned_survey(tmp_path, vehicle: str, policy: str | None, relay: LossyRelay | None = None):
-    """SITL started, the operator's survey uploaded, the service planned it, the vehicle armed in AUTO.
-    With `relay`, the service's link goes through it (its loss off until the test turns it on)."""
+def fly_planned_survey(
+    tmp_path,
+    vehicle: str,
+    policy: str | None,
+    relay: LossyRelay | None = None,
+    inflight: str = "",
+    plan: Plan | None = None,
+):
+    """SITL started, the operator's survey (or `plan`) uploaded, the service planned it (`inflight`: more
+    lines of its `[inflight]` section), the vehicle armed in AUTO. With `relay`, the service's link goes
+    through it (its loss off until the test turns it on)."""
     sitl = start_sitl(vehicle)
     service = None
     try:
@@ -52,13 +60,15 @@ def fly_planned_survey(tmp_path, vehicle: str, policy: str | None, relay: LossyR
             relay.upstream = ("127.0.0.1", int(sitl.serial1.rsplit(":", 1)[1]))
             url = relay.start().url
         source = write_survey(tmp_path, vehicle)
+        if plan is not None:
+            save_plan(plan, source)
         for kind in ("fence", "mission"):
             up = run_companion(kind, "upload", "--connect", sitl.serial1, str(source), cwd=tmp_path)
             assert up.returncode == 0, up.stdout + up.stderr
         # Over a lossy link the mission protocol's per-step timeout sets the reaction time: SITL answers
         # within milliseconds, so a short one (docs/deploy.md, "In flight") is what a direct link can use.
         fast = f"transfer_timeout_s = {LOSSY_TRANSFER_TIMEOUT_S}\n" if relay is not None else ""
-        service = ServiceProcess(tmp_path, url, MARGIN_M[vehicle], policy, fast)
+        service = ServiceProcess(tmp_path, url, MARGIN_M[vehicle], policy, fast, inflight)
         assert service.wait_for("uploaded and verified"), "".join(service.lines())
         sitl.request_streams(10.0)
         sitl.gcs.set_mode("AUTO")

@@ -35,11 +35,17 @@ SPEED_FACTOR = 5.0
 
 
 def fly_planned_lane(
-    tmp_path, vehicle: str, policy: str | None, relay: bool = False, speed_factor: float = SPEED_FACTOR
+    tmp_path,
+    vehicle: str,
+    policy: str | None,
+    relay: bool = False,
+    speed_factor: float = SPEED_FACTOR,
+    mission=None,
+    inflight: str = "",
 ):
-    """PX4 started, the lane mission and the survey fence uploaded, planned by the service, armed, started.
-    With `relay`, the service's onboard link goes through a LossyUdpRelay (its loss off until the test
-    turns it on): returned as `sitl.relay`."""
+    """PX4 started, the lane mission (or `mission`) and the survey fence uploaded, planned by the service
+    (`inflight`: more lines of its `[inflight]` section), armed, started. With `relay`, the service's
+    onboard link goes through a LossyUdpRelay (its loss off until the test turns it on): `sitl.relay`."""
     reason = missing_reason()
     if reason:
         pytest.skip(reason)
@@ -50,7 +56,8 @@ def fly_planned_lane(
     sitl.start()
     service = None
     try:
-        plan = Plan(home=home, mission=px4_survey.lane_mission(vehicle), fence=survey.fence_items())
+        items = mission if mission is not None else px4_survey.lane_mission(vehicle)
+        plan = Plan(home=home, mission=items, fence=survey.fence_items())
         source = tmp_path / f"lane-{vehicle}.plan"
         save_plan(plan, source)
         for kind in ("fence", "mission"):
@@ -71,6 +78,7 @@ def fly_planned_lane(
             MARGIN_M[vehicle],
             policy,
             f"transfer_timeout_s = {TRANSFER_TIMEOUT_S}\n",
+            inflight,
         )
         assert service.wait_for("uploaded and verified"), "".join(service.lines())
         sitl.request_streams(10.0)
@@ -278,13 +286,17 @@ def test_rtl_on_the_lane_is_rerouted_round_the_zones_on_real_px4(tmp_path):
     try:
         gcs, rec = sitl.gcs, Record()
         assert gcs is not None
-        assert pump(gcs, rec, lambda: rec.east_north[1] > 700 and rec.east_north[0] > 480, 240), rec.east_north
+        assert pump(gcs, rec, lambda: rec.east_north[1] > 700 and rec.east_north[0] > 480, 240), (
+            rec.east_north
+        )
         here, row, t_rtl = rec.east_north, len(rec.rows), time.monotonic()
         main, sub = (PX4_AUTO_RTL >> 16) & 0xFF, (PX4_AUTO_RTL >> 24) & 0xFF
         sitl.command(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub, wait=False)
 
         def decided() -> bool:
-            return bool(service.count("RTL: the straight way home crossed") or service.count("RTL not rerouted"))
+            return bool(
+                service.count("RTL: the straight way home crossed") or service.count("RTL not rerouted")
+            )
 
         assert pump(gcs, rec, decided, 30), service.lines()[-20:]
         landed = pump(gcs, rec, lambda: rec.disarmed_after_flight, 300)
