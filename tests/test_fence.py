@@ -354,3 +354,18 @@ def test_every_demo_leg_plans_at_each_clearance_the_service_tries(margin):
         assert not isinstance(got, LegFailure), f"{a} -> {b}: {got.reason}"
         planned += 1
     assert planned >= 10
+
+
+def test_a_ring_closed_by_repeating_its_first_vertex_is_uploaded_and_planned_with_its_distinct_vertices():
+    """MAVProxy and ground stations write a polygon closed by repeating its first vertex; ArduPilot stores
+    it. The upload rules accept that closing vertex (and still refuse a repeat anywhere else); the service
+    plans with the distinct vertices."""
+    from companion.transfer.validate import validate_fence_upload
+
+    closed = poly_items(5002, [*SQUARE, SQUARE[0]])
+    validate_fence_upload(closed)
+    world = fence_to_world(closed, HOME)
+    assert len(world.zones) == 1 and len(world.zones[0].vertices_m) == 4
+    inner = poly_items(5002, [SQUARE[0], SQUARE[1], SQUARE[1], SQUARE[2], SQUARE[3]])
+    with pytest.raises(FenceError, match="repeats the vertex"):
+        validate_fence_upload(inner)

@@ -40,9 +40,6 @@ RALLY_COMMAND = 5100
 
 #: Files their tools load that break an upload rule of geoplan's, and the words of the rule.
 KNOWN_RULES = {
-    "fence/bvlos_fence.txt": "repeats the vertex",  # a closed ring: last vertex = first
-    "fence/bvlos_fence_mt_tennent.txt": "repeats the vertex",
-    "fence/psuuas_fence-items.txt": "repeats the vertex",
     "fence/fence_test_mission_with_5001.waypoints": "declares 5 vertices, only 4 follow",
     "qgc_plan/qgc_ArduPilotSITL-ArduCopter.plan": "mission item 6 (seq 6): altitude nan",  # QGC's terrain altitude
 }
@@ -191,7 +188,7 @@ def test_the_command_itself_never_shows_a_traceback():
             timeout=60,
         )
         assert "Traceback" not in done.stderr
-        assert done.returncode == (0 if name.startswith(("qgc_plan/mavsdk", "waypoints")) else 1), done.stderr
+        assert done.returncode == (1 if "badjson" in name else 0), done.stderr
         errors = [line for line in done.stderr.splitlines() if "error:" in line]
         assert len(errors) == (done.returncode == 1)
 

@@ -219,7 +219,7 @@ def _split(rows: list[_Row], notes: list[str]) -> Plan:
 
 def _closed_rings(fence: list[_Row]) -> list[str]:
     """A note per polygon whose last vertex repeats its first (a closed ring, as in the classic fence file):
-    the vehicle keeps it as a vertex, and the upload rules refuse a repeated vertex."""
+    the vehicle keeps it as a vertex; the upload rules accept that closing vertex, and the planner drops it."""
     out = []
     i = 0
     while i < len(fence):
@@ -230,8 +230,8 @@ def _closed_rings(fence: list[_Row]) -> list[str]:
         if len(run) == n >= 4 and (first.lat_deg, first.lon_deg) == (last.lat_deg, last.lon_deg):
             out.append(
                 f"waypoints line {run[-1].line}: the polygon from line {run[0].line} repeats its first vertex "
-                f"as its last (a closed ring of {n} rows); a polygon needs each vertex once: delete that line "
-                f"and set param1 to {n - 1}"
+                f"as its last (a closed ring of {n} rows): kept as the vehicle stores it; geoplan plans with "
+                f"its {n - 1} distinct vertices"
             )
         i += len(run)
     return out

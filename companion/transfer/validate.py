@@ -106,8 +106,9 @@ VERTEX_TOL_M = 0.01
 def validate_fence_upload(items: Sequence[MissionItem]) -> object:
     """The fence rules an upload checks: the service's (`validate_fence`: runs, radii, simple
     polygons, overlapping inclusion zones) and, stricter than what the service accepts from a
-    vehicle, no repeated vertex (a zero-length edge) and no collinear vertex (one on the straight
-    line through its neighbours, or a polygon with no area). Raises `FenceError` naming the item."""
+    vehicle, no repeated vertex (a zero-length edge; a last vertex that repeats the first and closes
+    the ring is accepted) and no collinear vertex (one on the straight line through its neighbours, or
+    a polygon with no area). Raises `FenceError` naming the item."""
     from companion.geo.fence_items import FenceError, group_zones
     from companion.geo.fence_world import validate_fence
     from companion.geo.geodesy import GeoPoint, horizontal_to_enu
@@ -119,6 +120,10 @@ def validate_fence_upload(items: Sequence[MissionItem]) -> object:
         origin = GeoPoint(run[0].lat_deg, run[0].lon_deg, 0.0)
         e, n = horizontal_to_enu([v.lat_deg for v in run], [v.lon_deg for v in run], origin)
         xy = np.column_stack([np.atleast_1d(e), np.atleast_1d(n)]).astype(float)
+        if len(xy) > 3 and np.linalg.norm(xy[-1] - xy[0]) < VERTEX_TOL_M:
+            # the ring closed by repeating its first vertex, as MAVProxy and ground stations write it:
+            # ArduPilot stores it; the service plans with the distinct vertices (fence_world._dedupe)
+            xy, run = xy[:-1], run[:-1]
         prev, nxt = np.roll(xy, 1, axis=0), np.roll(xy, -1, axis=0)
         step = np.linalg.norm(xy - prev, axis=1)
         for k in np.flatnonzero(step < VERTEX_TOL_M):
