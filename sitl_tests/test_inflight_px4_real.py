@@ -14,6 +14,7 @@ import math
 import os
 import time
 
+import numpy as np
 import pytest
 from inflight_real import Record, ServiceProcess, clearance, lane_end_m, pump, upload_fence
 from px4_fixtures import MARGIN_M, PARAMS, TRANSFER_TIMEOUT_S
@@ -42,16 +43,20 @@ def fly_planned_lane(
     speed_factor: float = SPEED_FACTOR,
     mission=None,
     inflight: str = "",
+    params: dict[str, float] | None = None,
 ):
     """PX4 started, the lane mission (or `mission`) and the survey fence uploaded, planned by the service
-    (`inflight`: more lines of its `[inflight]` section), armed, started. With `relay`, the service's
+    (`inflight`: more lines of its `[inflight]` section; `params`: PX4's beside PARAMS), armed, started. With `relay`, the service's
     onboard link goes through a LossyUdpRelay (its loss off until the test turns it on): `sitl.relay`."""
     reason = missing_reason()
     if reason:
         pytest.skip(reason)
     home = survey.HOME
     sitl = Px4Sitl(
-        vehicle, speed_factor=speed_factor, home=(home.lat_deg, home.lon_deg, home.alt_m), params=PARAMS
+        vehicle,
+        speed_factor=speed_factor,
+        home=(home.lat_deg, home.lon_deg, home.alt_m),
+        params={**PARAMS, **(params or {})},
     )
     sitl.start()
     service = None
@@ -277,12 +282,14 @@ def test_held_by_the_operator_is_replanned_without_a_mode_change_on_real_px4(tmp
 PX4_AUTO_RTL = (4 << 16) | (5 << 24)
 
 
-def test_rtl_on_the_lane_is_rerouted_round_the_zones_on_real_px4(tmp_path):
+@pytest.mark.parametrize("rtl_type", [0, 2], ids=["straight-rerouted", "mission-path"])
+def test_rtl_on_the_lane_keeps_the_margin_on_real_px4(tmp_path, rtl_type):
     """The ground station switches the SIH quad to RTL (AUTO.RTL) half way along the lane, where PX4's
     straight return (RTL_TYPE 0) crosses the L-shaped zone: the service (`[inflight] return_route`, the
     default) holds it in AUTO.LOITER, plans the way home, uploads it verified and resumes in
-    AUTO.MISSION; the flown return keeps the margin from every zone and ends landed at home."""
-    sitl, service, plan = fly_planned_lane(tmp_path, "quad", None)
+    AUTO.MISSION. With RTL_TYPE 2 PX4 returns along the mission path by itself and the service leaves it
+    alone (its pass warned of nothing). Either way the flown return keeps the margin and lands at home."""
+    sitl, service, plan = fly_planned_lane(tmp_path, "quad", None, params={"RTL_TYPE": rtl_type})
     try:
         gcs, rec = sitl.gcs, Record()
         assert gcs is not None
@@ -294,8 +301,9 @@ def test_rtl_on_the_lane_is_rerouted_round_the_zones_on_real_px4(tmp_path):
         sitl.command(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub, wait=False)
 
         def decided() -> bool:
-            return bool(
-                service.count("RTL: the straight way home crossed") or service.count("RTL not rerouted")
+            return any(
+                service.count(key)
+                for key in ("RTL: the straight way home crossed", "RTL not rerouted", "left to the autopilot")
             )
 
         assert pump(gcs, rec, decided, 30), service.lines()[-20:]
@@ -303,12 +311,20 @@ def test_rtl_on_the_lane_is_rerouted_round_the_zones_on_real_px4(tmp_path):
         modes = [(round(t - t_rtl, 1), mode_name(m)) for t, m in rec.modes if t >= t_rtl]
         clr = clearance(rec, list(plan.fence), row)
         home_m = math.hypot(*rec.east_north)
+        flown = rec.track_enu(row)
+        length = float(np.linalg.norm(np.diff(flown[:, :2], axis=0), axis=1).sum())
         print(
-            f"real PX4 quad RTL at ({here[0]:.0f} E, {here[1]:.0f} N): modes after the switch {modes[:4]} "
-            f"(wall s, x{SPEED_FACTOR:g}); closest approach on the way home {clr.least_exclusion_m:.1f} m "
-            f"(margin {MARGIN_M['quad']:g}): {clr.describe()}; landed {landed} {home_m:.1f} m from home"
+            f"real PX4 quad RTL_TYPE {rtl_type}, RTL at ({here[0]:.0f} E, {here[1]:.0f} N): modes after the "
+            f"switch {modes[:4]} (wall s, x{SPEED_FACTOR:g}); closest approach on the way home "
+            f"{clr.least_exclusion_m:.1f} m (margin {MARGIN_M['quad']:g}): {clr.describe()}; flown {length:.0f} m; "
+            f"landed {landed} {home_m:.1f} m from home"
         )
-        assert service.count("RTL: the straight way home crossed"), service.lines()[-20:]
+        if rtl_type == 0:
+            assert service.count("RTL: the straight way home crossed"), service.lines()[-20:]
+            assert service.count("Set RTL_TYPE=2 so that a return"), "the pass did not name RTL_TYPE"
+        else:
+            assert service.count("left to the autopilot") and not service.count("RTL: the straight way")
+            assert not service.count("flies straight across"), "warned of a straight return PX4 does not fly"
         assert clr.least_exclusion_m >= MARGIN_M["quad"] - 1.0, clr.describe()
         assert clr.outside_inclusion == 0
         assert landed and home_m < 15.0, (landed, rec.east_north)

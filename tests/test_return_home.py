@@ -15,6 +15,7 @@ from companion.geo.fence_world import fence_to_world
 from companion.geo.geodesy import enu_to_horizontal, horizontal_to_enu
 from companion.geo.track import segments_break
 from companion.mavlink.items import FENCE, MissionItem
+from companion.planning import return_home
 from companion.planning.limits import VehicleKind
 from companion.planning.mission import Leg, LegFailure, MissionPlanError, plan_mission
 from companion.planning.return_home import ReturnSettings, check_returns, return_settings
@@ -219,6 +220,28 @@ def test_the_operator_is_warned_in_one_short_line_and_told_why_in_the_log():
     assert "RTL_ALT=3000" in got.log and "flies straight across exclusion polygon" in got.log
     assert report.returns(check_returns(world_of(), [LANE], ReturnSettings(None, True, 0.0))) is None
     assert math.isfinite(check_returns(world, [LANE], ReturnSettings(None, True, 0.0)).route_m)
+
+
+def test_px4_is_told_the_parameter_that_keeps_its_return_on_the_route_and_rtl_type_2_is_not_warned():
+    """PX4 with RTL_TYPE 0 flies straight: the WARNING names RTL_TYPE=2; with RTL_TYPE 2 it returns along
+    the mission path (seen on the SIH quad), so no straight return is checked or warned about."""
+    world = world_of(polygon(SQUARE))
+    straight = return_settings(VehicleKind.PX4_MULTICOPTER, {"RTL_TYPE": 0.0, "RTL_RETURN_ALT": 60.0})
+    warned = report.returns(check_returns(world, [LANE], straight))
+    assert (
+        warned is not None and warned.text.endswith("crosses a zone: RTL_TYPE=2") and len(warned.text) <= 50
+    )
+    assert (
+        "Set RTL_TYPE=2 so that a return flown without the companion keeps to the planned route" in warned.log
+    )
+    path = return_settings(VehicleKind.PX4_MULTICOPTER, {"RTL_TYPE": 2.0})
+    assert path.follows_mission and "along the mission path" in path.describe()
+    assert check_returns(world, [LANE], path).clear
+    copter = report.returns(check_returns(world, [LANE], return_settings(VehicleKind.ARDUCOPTER, {})))
+    assert copter is not None and copter.text.endswith("of route crosses a zone")
+    assert "reroutes such an RTL ([inflight] return_route)" in copter.log
+    assert return_home.follows_mission(True, {"RTL_TYPE": 2.0})
+    assert not return_home.follows_mission(False, {"RTL_TYPE": 2.0})  # ArduPilot's RTL_TYPE is not PX4's
 
 
 # ---------------------------------------------------------------- the service's watch of RTL

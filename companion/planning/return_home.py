@@ -13,10 +13,16 @@ parameters that decide it:
   DO_LAND_START landing instead.
 - PX4 (RTL_TYPE 0): climbs to RTL_RETURN_ALT [m] when below it, returns at
   the higher of the two; a multicopter lands, a fixed wing circles home at
-  RTL_LOITER_RAD (NAV_LOITER_RAD).
+  RTL_LOITER_RAD (NAV_LOITER_RAD). With RTL_TYPE 2 it returns along the
+  mission path instead (forward to the mission's landing, or back through
+  the mission to its start and home; seen on the SIH quad: rtl_status
+  FOLLOW_MISSION_REVERSE), so a return from anywhere keeps to the planned
+  route even with the companion down: `follows_mission`.
 
 `ReturnSettings` holds these for one vehicle; `z_from` is the altitude the
 return is flown at, which mission.py gives the planned return's waypoints.
+`route_keeping_setting` names what to set so that a return flown without the
+companion keeps to the planned route, where the autopilot has such a setting.
 """
 
 from __future__ import annotations
@@ -43,6 +49,8 @@ class ReturnSettings:
     keeps_higher: bool  # returns at the higher of its altitude and `altitude_m` (copters, PX4)
     loiter_radius_m: float  # the circle a fixed wing flies at home (0: it lands there)
     sources: tuple[str, ...] = ()
+    follows_mission: bool = False  # PX4 RTL_TYPE 2: the return flies the mission path, not straight
+    route_setting: str | None = None  # what makes a return without the companion keep the route
 
     def z_from(self, z_m: float) -> float:
         """The altitude above home the return from `z_m` is flown at."""
@@ -56,7 +64,8 @@ class ReturnSettings:
             alt = f"{self.altitude_m:g} m or its altitude when higher"
         circle = f", circles home at {self.loiter_radius_m:g} m" if self.loiter_radius_m > 0 else ", lands"
         used = f" ({', '.join(self.sources)})" if self.sources else ""
-        return f"return at {alt}{circle}{used}"
+        path = "along the mission path " if self.follows_mission else ""
+        return f"return {path}at {alt}{circle}{used}"
 
 
 def _value(params: Mapping[str, float], name: str) -> float | None:
@@ -92,7 +101,24 @@ def return_settings(kind: VehicleKind, params: Mapping[str, float]) -> ReturnSet
     radius = 0.0
     if kind is VehicleKind.PX4_FIXED_WING:
         radius = read("RTL_LOITER_RAD") or read("NAV_LOITER_RAD") or 0.0
-    return ReturnSettings(alt, True, abs(radius), tuple(used))
+    follows = read("RTL_TYPE") == PX4_MISSION_PATH
+    return ReturnSettings(alt, True, abs(radius), tuple(used), follows, route_keeping_setting(kind))
+
+
+PX4_MISSION_PATH = 2  # RTL_TYPE: return along the mission path
+
+
+def follows_mission(px4: bool, params: Mapping[str, float]) -> bool:
+    """Whether the autopilot's RTL flies the mission path rather than straight (PX4 RTL_TYPE 2)."""
+    return px4 and _value(params, "RTL_TYPE") == PX4_MISSION_PATH
+
+
+def route_keeping_setting(kind: VehicleKind) -> str | None:
+    """What to set so that a return flown without the companion (a failsafe, the link down) keeps to the
+    planned route; None where the autopilot has no such setting (docs/return.md, per autopilot)."""
+    if kind in (VehicleKind.PX4_MULTICOPTER, VehicleKind.PX4_FIXED_WING):
+        return f"RTL_TYPE={PX4_MISSION_PATH}"
+    return None
 
 
 # ---------------------------------------------------------------- what a straight return would cross
@@ -169,7 +195,8 @@ def check_returns(
     include_home: bool = True,
 ) -> ReturnCheck:
     """Where an RTL flown straight (to home or the nearest rally point) from any point of the planned
-    legs would cross a zone; rally points in a zone's margin; a fixed wing's circle at its destination."""
+    legs would cross a zone (none where the return follows the mission path); rally points in a zone's
+    margin; a fixed wing's circle at its destination."""
     c = world.clearance_m
     rally_xy = np.asarray(rally_xy_m, dtype=float).reshape(-1, 2) if len(rally_xy_m) else np.zeros((0, 2))
     dests, names = rtl_destinations(rally_xy, include_home)
@@ -196,7 +223,7 @@ def check_returns(
         points.append(pts[1:])
         weights.append(step)
         labels += [(leg.from_seq, leg.to_seq)] * len(step)
-    if not points or not world.zones:
+    if not points or not world.zones or settings.follows_mission:
         return ReturnCheck(settings, 0.0, 0.0, None, (), rally_problems, circle_problems)
     starts, lengths = np.vstack(points), np.concatenate(weights)
     nearest = np.argmin(np.linalg.norm(starts[:, None, :] - dests[None], axis=-1), axis=1)

@@ -146,8 +146,12 @@ def returns(check: ReturnCheck | None) -> Report | None:
     """A WARNING when the autopilot's own return would not keep the clearance (None when it would)."""
     if check is None or check.clear:
         return None
+    setting = check.settings.route_setting
     if check.crossed_zones:
-        text = f"{PREFIX}RTL from {100 * check.crossing_share:.0f}% of route crosses a zone"
+        share = f"{100 * check.crossing_share:.0f}%"
+        text = f"{PREFIX}RTL from {share} crosses a zone: {setting}" if setting else ""
+        if not text or len(text) > 50:
+            text = f"{PREFIX}RTL from {share} of route crosses a zone"
     elif check.rally_problems:
         text = f"{PREFIX}rally point in a zone's margin"
     else:
@@ -158,4 +162,11 @@ def returns(check: ReturnCheck | None) -> Report | None:
         "straight by the autopilot to home or the nearest rally point: add rally points that the route "
         "reaches in a straight line clear of the zones, and none inside a zone's margin (docs/return.md)."
     )
+    if check.crossed_zones:
+        log += (
+            f" Set {setting} so that a return flown without the companion keeps to the planned route."
+            if setting
+            else " While the service runs it reroutes such an RTL ([inflight] return_route); with the "
+            "companion down the autopilot has no setting that keeps its return on the planned route."
+        )
     return Report(text, log, WARNING)

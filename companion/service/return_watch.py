@@ -24,7 +24,8 @@ path; the service reacts only to the vehicle entering RTL, so any mode the
 operator chooses afterwards is left alone; and any failure hands the
 vehicle back to the autopilot's RTL (what was asked for) with a CRITICAL
 STATUSTEXT naming the zones on its way. SMART_RTL (which retraces the flown
-path) and AUTO_RTL (the mission's landing sequence) are left alone. What
+path), AUTO_RTL (the mission's landing sequence) and PX4's return along the
+mission path (RTL_TYPE 2) are left alone. What
 this does not cover: a return flown while the companion or its link is down.
 """
 
@@ -52,6 +53,7 @@ from companion.planning.limits import LimitsError, VehicleKind, VehicleLimits
 from companion.planning.mission import LegFailure, PlannedMission
 from companion.planning.return_home import (
     TOLERANCE_M,
+    follows_mission,
     includes_home,
     rally_enu,
     return_settings,
@@ -59,13 +61,22 @@ from companion.planning.return_home import (
 )
 from companion.service import inflight, report
 from companion.service.flight_state import FlightState, is_plane, read_flight_state
-from companion.service.replan import _enu, _held, _mode, _set_current, hold_for, upload_backed_up
+from companion.service.replan import (
+    _enu,
+    _held,
+    _mode,
+    _set_current,
+    _velocity,
+    hold_for,
+    upload_backed_up,
+)
 from companion.service.route_ahead import disk_blockers
 from companion.transfer.vehicle_form import from_vehicle
 from companion.transfer.verified import UploadStatus
 
 log = logging.getLogger("geoplan.service")
 
+NO_HOLD_LEAD_S = 2.0  # flight from the RTL seen to AUTO on the way home: the read, the upload, two commands
 RTL_MODES = frozenset({"RTL", "AUTO.RTL"})  # ArduPilot's RTL, PX4's return
 COPTER_RTL, PLANE_RTL, PX4_AUTO_RTL = 6, 11, (4 << 16) | (5 << 24)
 
@@ -138,6 +149,9 @@ async def take_over(conn: Connection, service: Any, state: FlightState) -> tuple
     if None in (mem.seen_fence, mem.home, mem.params, mem.seen_mission) or state.position is None:
         log.info("RTL seen: nothing read yet to check its way home against")
         return None
+    if follows_mission(conn.autopilot.flavour is Flavour.PX4, mem.params):
+        log.info("RTL seen: PX4 returns along the mission path (RTL_TYPE=2): left to the autopilot")
+        return None
     world = inflight.world_of(mem.seen_fence, mem.home, mem.params, config)
     if world is None or not world.zones:
         return None
@@ -155,8 +169,10 @@ async def take_over(conn: Connection, service: Any, state: FlightState) -> tuple
     buffer_m = corner_buffer_m(limits.kind, mem.params, limits.speed_ms)
     hold = hold_for(conn.autopilot, mem.params)
     circle_m = hold.loiter_radius_m + buffer_m
+    planner = LegPlanner(world, limits.r1_m, limits.r2_m, config.planning.method, buffer_m)
     if not hold.stops and (blockers := disk_blockers(world, np.array([home_way.here]), circle_m)):
-        return await _give_back(conn, f"the loiter circle is not clear: {'; '.join(blockers)}", home_way)
+        why = f"the loiter circle is not clear: {'; '.join(blockers)}"
+        return await _without_hold(conn, service, state, home_way, planner, limits, hold.auto, why)
     try:
         await _mode(conn, hold.mode)
         held = await _held(conn, hold)
@@ -166,12 +182,69 @@ async def take_over(conn: Connection, service: Any, state: FlightState) -> tuple
     here = _enu(held, mem.home)
     z = return_settings(limits.kind, mem.params).z_from(held.position.rel_alt_m)
     goal = (*home_way.destination, z)
-    planner = LegPlanner(world, limits.r1_m, limits.r2_m, config.planning.method, buffer_m)
     mid = planner(np.array((here[0], here[1], held.position.rel_alt_m)), np.array(goal))
     if isinstance(mid, LegFailure) or not mid:
         why = mid.reason if isinstance(mid, LegFailure) else "the straight way is clear from where it stopped"
         return await _give_back(conn, f"way home not planned: {why}", home_way)
     items, first = _with_return(mem.seen_mission, mid, conn, mem.home, limits)
+    if (failure := await _upload(conn, service, items, home_way)) is not None:
+        return failure
+    try:
+        await _set_current(conn, first)
+        await _mode(conn, hold.auto)
+    except LinkError as exc:
+        return await _give_back(conn, f"resuming at item {first}: {exc}", home_way)
+    return "uploaded", taken_over(len(mid), home_way.blockers, time.monotonic() - t0)
+
+
+async def _without_hold(
+    conn: Connection,
+    service: Any,
+    state: FlightState,
+    home_way: WayHome,
+    planner: LegPlanner,
+    limits: VehicleLimits,
+    auto: int,
+    no_circle: str,
+) -> tuple[str, report.Report]:
+    """A plane with no clear circle to hold on: left in RTL, which flies straight for home and no
+    mission item while the upload is written; the way home is planned from where the plane will be
+    when AUTO takes over (NO_HOLD_LEAD_S along its velocity), uploaded, then AUTO at its first
+    waypoint. Handed back when that straight stretch, or twice it, already meets a zone."""
+    t0 = time.monotonic()
+    mem = service.memory
+    assert state.position is not None
+    here = np.array(home_way.here)
+    velocity = _velocity(state)
+    start, beyond = here + velocity * NO_HOLD_LEAD_S, here + velocity * 2 * NO_HOLD_LEAD_S
+    world = planner.world
+    if segments_break(world, here[None, :], beyond[None, :], world.clearance_m - TOLERANCE_M).any():
+        return await _give_back(conn, f"{no_circle}; too near a zone to reroute without a hold", home_way)
+    z = return_settings(limits.kind, mem.params).z_from(state.position.rel_alt_m)
+    mid = planner(
+        np.array((start[0], start[1], state.position.rel_alt_m)), np.array((*home_way.destination, z))
+    )
+    if isinstance(mid, LegFailure) or not mid:
+        why = mid.reason if isinstance(mid, LegFailure) else "the straight way is clear from there"
+        return await _give_back(conn, f"{no_circle}; way home not planned: {why}", home_way)
+    items, first = _with_return(mem.seen_mission, mid, conn, mem.home, limits)
+    if (failure := await _upload(conn, service, items, home_way)) is not None:
+        return failure
+    try:
+        await _set_current(conn, first)
+        await _mode(conn, auto)
+    except LinkError as exc:
+        return await _give_back(conn, f"resuming at item {first}: {exc}", home_way)
+    log.info("RTL: no clear circle to hold on; rerouted without a hold (%.1f s)", time.monotonic() - t0)
+    return "uploaded", taken_over(len(mid), home_way.blockers, time.monotonic() - t0)
+
+
+async def _upload(
+    conn: Connection, service: Any, items: list[MissionItem], home_way: WayHome
+) -> tuple[str, report.Report] | None:
+    """The mission with the way home, uploaded backed up and verified and remembered; the failure's
+    outcome (RTL given back) or None."""
+    mem, config = service.memory, service.config
     try:
         outcome = await upload_backed_up(conn, config, items, mem.seen_mission, mem.home, mem.seen_fence)
     except (LinkError, OSError) as exc:
@@ -181,12 +254,7 @@ async def take_over(conn: Connection, service: Any, state: FlightState) -> tuple
     mem.seen_mission = list(outcome.stored) or items
     mem.mission_id, mem.counts = outcome.mission_id, (len(mem.seen_mission), len(mem.seen_fence))
     mem.ours, mem.source, mem.seq_map = None, None, None  # no plan of the operator's mission now
-    try:
-        await _set_current(conn, first)
-        await _mode(conn, hold.auto)
-    except LinkError as exc:
-        return await _give_back(conn, f"resuming at item {first}: {exc}", home_way)
-    return "uploaded", taken_over(len(mid), home_way.blockers, time.monotonic() - t0)
+    return None
 
 
 def _with_return(
