@@ -321,7 +321,7 @@ def test_rtl_on_the_lane_keeps_the_margin_on_real_px4(tmp_path, rtl_type):
         )
         if rtl_type == 0:
             assert service.count("RTL: the straight way home crossed"), service.lines()[-20:]
-            assert service.count("Set RTL_TYPE=2 so that a return"), "the pass did not name RTL_TYPE"
+            assert service.count("set RTL_TYPE=2: PX4 then returns"), "the pass did not name RTL_TYPE"
         else:
             assert service.count("left to the autopilot") and not service.count("RTL: the straight way")
             assert not service.count("flies straight across"), "warned of a straight return PX4 does not fly"

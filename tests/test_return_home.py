@@ -231,15 +231,16 @@ def test_px4_is_told_the_parameter_that_keeps_its_return_on_the_route_and_rtl_ty
     assert (
         warned is not None and warned.text.endswith("crosses a zone: RTL_TYPE=2") and len(warned.text) <= 50
     )
-    assert (
-        "Set RTL_TYPE=2 so that a return flown without the companion keeps to the planned route" in warned.log
-    )
+    assert "set RTL_TYPE=2: PX4 then returns along the mission path" in warned.log
     path = return_settings(VehicleKind.PX4_MULTICOPTER, {"RTL_TYPE": 2.0})
     assert path.follows_mission and "along the mission path" in path.describe()
     assert check_returns(world, [LANE], path).clear
     copter = report.returns(check_returns(world, [LANE], return_settings(VehicleKind.ARDUCOPTER, {})))
-    assert copter is not None and copter.text.endswith("of route crosses a zone")
-    assert "reroutes such an RTL ([inflight] return_route)" in copter.log
+    assert copter is not None and copter.text.endswith("crosses a zone: SMART_RTL")
+    assert "reroutes such an RTL ([inflight] return_route)" in copter.log and "FS_THR_ENABLE" in copter.log
+    plane = report.returns(check_returns(world, [LANE], return_settings(VehicleKind.ARDUPLANE, {})))
+    assert plane is not None and plane.text.endswith("of route crosses a zone")
+    assert "no setting that keeps it on the route" in plane.log
     assert return_home.follows_mission(True, {"RTL_TYPE": 2.0})
     assert not return_home.follows_mission(False, {"RTL_TYPE": 2.0})  # ArduPilot's RTL_TYPE is not PX4's
 

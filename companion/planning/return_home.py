@@ -50,7 +50,7 @@ class ReturnSettings:
     loiter_radius_m: float  # the circle a fixed wing flies at home (0: it lands there)
     sources: tuple[str, ...] = ()
     follows_mission: bool = False  # PX4 RTL_TYPE 2: the return flies the mission path, not straight
-    route_setting: str | None = None  # what makes a return without the companion keep the route
+    route_setting: RouteSetting | None = None  # what keeps a return without the companion on the route
 
     def z_from(self, z_m: float) -> float:
         """The altitude above home the return from `z_m` is flown at."""
@@ -87,7 +87,9 @@ def return_settings(kind: VehicleKind, params: Mapping[str, float]) -> ReturnSet
 
     if kind is VehicleKind.ARDUCOPTER:
         cm = read("RTL_ALT")
-        return ReturnSettings(cm / 100.0 if cm else None, True, 0.0, tuple(used))
+        return ReturnSettings(
+            cm / 100.0 if cm else None, True, 0.0, tuple(used), False, route_keeping_setting(kind)
+        )
     if kind is VehicleKind.ARDUPLANE:
         alt = read("RTL_ALTITUDE")
         if alt is None:
@@ -113,11 +115,28 @@ def follows_mission(px4: bool, params: Mapping[str, float]) -> bool:
     return px4 and _value(params, "RTL_TYPE") == PX4_MISSION_PATH
 
 
-def route_keeping_setting(kind: VehicleKind) -> str | None:
-    """What to set so that a return flown without the companion (a failsafe, the link down) keeps to the
-    planned route; None where the autopilot has no such setting (docs/return.md, per autopilot)."""
+@dataclass(frozen=True)
+class RouteSetting:
+    """What to set so that a return flown without the companion keeps to the planned route."""
+
+    short: str  # for the STATUSTEXT
+    advice: str  # for the log, a sentence
+
+
+def route_keeping_setting(kind: VehicleKind) -> RouteSetting | None:
+    """The autopilot's own way to keep a return on the planned route when the companion is not there (a
+    failsafe, the link down); None where it has none for the service's missions (docs/return.md)."""
     if kind in (VehicleKind.PX4_MULTICOPTER, VehicleKind.PX4_FIXED_WING):
-        return f"RTL_TYPE={PX4_MISSION_PATH}"
+        return RouteSetting(
+            f"RTL_TYPE={PX4_MISSION_PATH}",
+            f"set RTL_TYPE={PX4_MISSION_PATH}: PX4 then returns along the mission path, the planned route",
+        )
+    if kind is VehicleKind.ARDUCOPTER:
+        return RouteSetting(
+            "SMART_RTL",
+            "set the failsafe actions (FS_THR_ENABLE, FS_GCS_ENABLE, BATT_FS_LOW_ACT) to SmartRTL and "
+            "switch to SMART_RTL rather than RTL: it retraces the flown, planned route (longer, but clear)",
+        )
     return None
 
 

@@ -149,7 +149,7 @@ def returns(check: ReturnCheck | None) -> Report | None:
     setting = check.settings.route_setting
     if check.crossed_zones:
         share = f"{100 * check.crossing_share:.0f}%"
-        text = f"{PREFIX}RTL from {share} crosses a zone: {setting}" if setting else ""
+        text = f"{PREFIX}RTL from {share} crosses a zone: {setting.short}" if setting else ""
         if not text or len(text) > 50:
             text = f"{PREFIX}RTL from {share} of route crosses a zone"
     elif check.rally_problems:
@@ -164,9 +164,9 @@ def returns(check: ReturnCheck | None) -> Report | None:
     )
     if check.crossed_zones:
         log += (
-            f" Set {setting} so that a return flown without the companion keeps to the planned route."
-            if setting
-            else " While the service runs it reroutes such an RTL ([inflight] return_route); with the "
-            "companion down the autopilot has no setting that keeps its return on the planned route."
+            " While the service runs it reroutes such an RTL ([inflight] return_route); for a return "
+            "flown without the companion: "
+            + (setting.advice if setting else "this autopilot has no setting that keeps it on the route")
+            + "."
         )
     return Report(text, log, WARNING)
