@@ -90,6 +90,22 @@ def test_takeoff_at_zero_zero_is_here_and_its_leg_is_not_planned():
     assert result.legs[0].planned is False
 
 
+def test_a_takeoff_holding_a_position_climbs_where_the_vehicle_stands_and_the_next_leg_starts_there():
+    """ArduPilot climbs where it stands whatever position NAV_TAKEOFF holds: the leg after it starts at
+    home, so a zone between home and the next waypoint is planned round (the takeoff's own position
+    would have hidden it)."""
+    calls = []
+
+    def record(start, goal):
+        calls.append((tuple(start), tuple(goal)))
+        return []
+
+    items = with_home(HOME, [wp(300, 0, 30, cmd=22), wp(300, 600, 30)])
+    plan_mission(items, HOME, record)
+    assert calls[0][0] == pytest.approx((0.0, 0.0, 30.0), abs=1e-6)  # from home, not from (300, 0)
+    assert calls[0][1] == pytest.approx((300.0, 600.0, 30.0), abs=1e-6)
+
+
 def test_amsl_frame_gets_home_altitude_back():
     items = with_home(HOME, [wp(0, 0, HOME.alt_m + 20, frame=AMSL), wp(400, 0, HOME.alt_m + 40, frame=AMSL)])
     result = plan_mission(items, HOME, detour_over_x200)

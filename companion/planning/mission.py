@@ -25,7 +25,9 @@ Rules (why each matters is in the comments where it is applied):
   TAKEOFF at the current position): its position is the previous leg end's
   x, y at the item's own altitude.
 - The leg into a TAKEOFF (NAV_TAKEOFF, NAV_VTOL_TAKEOFF) is not planned:
-  the vehicle climbs where it stands.
+  the vehicle climbs where it stands, and the next leg starts there, not at
+  a position the takeoff item may hold (ArduPilot ignores it; PX4 flies on
+  to it after the climb, a leg not planned here).
 - A zero-length leg is not planned.
 - Terrain-relative and local frames are refused (their altitude relative
   to home is unknown here), as is a mission with no position items.
@@ -156,6 +158,8 @@ def leg_ends(items: Sequence[MissionItem], home: GeoPoint) -> dict[int, Point]:
     prev_xy = (0.0, 0.0)  # home
     for i in pos_idx:
         here = xy.get(i, prev_xy)  # lat = lon = 0: at the previous leg end
+        if items[i].command in TAKEOFF_COMMANDS:
+            here = prev_xy  # climbs where it stands, whatever position the item holds
         out[i] = (here[0], here[1], item_z_m(items[i], home))
         prev_xy = here
     return out
