@@ -209,13 +209,15 @@ async def _without_hold(
 ) -> tuple[str, report.Report]:
     """A plane with no clear circle to hold on: left in RTL, which flies straight for home and no
     mission item while the upload is written; the way home is planned from where the plane will be
-    when AUTO takes over (NO_HOLD_LEAD_S along its velocity), uploaded, then AUTO at its first
-    waypoint. Handed back when that straight stretch, or twice it, already meets a zone."""
+    when AUTO takes over (NO_HOLD_LEAD_S at its speed toward the RTL's destination), uploaded, then
+    AUTO at its first waypoint. Handed back when that straight stretch, or twice it, meets a zone."""
     t0 = time.monotonic()
     mem = service.memory
     assert state.position is not None
     here = np.array(home_way.here)
-    velocity = _velocity(state)
+    # RTL turns the plane for its destination at once: it flies that way, at its speed, meanwhile
+    heading = np.array(home_way.destination) - here
+    velocity = heading / max(float(np.linalg.norm(heading)), 1.0) * float(np.linalg.norm(_velocity(state)))
     start, beyond = here + velocity * NO_HOLD_LEAD_S, here + velocity * 2 * NO_HOLD_LEAD_S
     world = planner.world
     if segments_break(world, here[None, :], beyond[None, :], world.clearance_m - TOLERANCE_M).any():
