@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import socket
 import sys
 from collections.abc import AsyncIterator, Awaitable, Callable
@@ -79,3 +80,25 @@ async def sim(start_sim) -> SimVehicle:
 @pytest.fixture
 async def vehicle(sim, connect_to) -> Connection:
     return await connect_to(sim)
+
+
+@pytest.fixture
+async def mission_raw(start_sim):
+    """MAVSDK's MissionRaw plugin connected to the simulated copter (its QGC importer needs a system)."""
+    pytest.importorskip("mavsdk")
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+
+    try:
+        sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    except Exception as exc:  # the bundled native library cannot load here
+        pytest.skip(f"MAVSDK's native library cannot start: {exc}")
+    try:
+        port = free_port()
+        await asyncio.wait_for(sdk.add_any_connection(f"udpin://127.0.0.1:{port}"), 10)
+        await start_sim(SimConfig(profile="copter"), url=f"udpout:127.0.0.1:{port}")
+        system = await asyncio.wait_for(sdk.first_autopilot(timeout_s=10.0), 15)
+        assert system is not None, "MAVSDK did not discover the simulated vehicle"
+        yield MissionRawAsync(system)
+    finally:
+        sdk.destroy()

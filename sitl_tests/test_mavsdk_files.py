@@ -21,15 +21,11 @@ import pytest
 
 mavsdk = pytest.importorskip("mavsdk.asyncio")
 
-from conftest import free_port  # noqa: E402
-from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
-from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync  # noqa: E402
 
 from companion.errors import InputError  # noqa: E402
 from companion.files.plans import Plan, load_plan, save_plan, with_home  # noqa: E402
 from companion.geo.geodesy import GeoPoint  # noqa: E402
 from companion.mavlink.items import FENCE, RALLY, MissionItem  # noqa: E402
-from companion.sim import SimConfig  # noqa: E402
 from companion.transfer.validate import validate_fence_upload  # noqa: E402
 
 REALFILES = Path(
@@ -103,23 +99,6 @@ def compare(path: Path, imported) -> None:
         [f for f in ours.fence if f.command != FENCE_RETURN], imported.geofence_items, f"{path.name} fence"
     )
     assert_same(ours.rally, imported.rally_items, f"{path.name} rally")
-
-
-@pytest.fixture
-async def mission_raw(start_sim):
-    try:
-        sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    except Exception as exc:  # the bundled native library cannot load here
-        pytest.skip(f"MAVSDK's native library cannot start: {exc}")
-    try:
-        port = free_port()
-        await asyncio.wait_for(sdk.add_any_connection(f"udpin://127.0.0.1:{port}"), 10)
-        await start_sim(SimConfig(profile="copter"), url=f"udpout:127.0.0.1:{port}")
-        system = await asyncio.wait_for(sdk.first_autopilot(timeout_s=10.0), 15)
-        assert system is not None, "MAVSDK did not discover the simulated vehicle"
-        yield MissionRawAsync(system)
-    finally:
-        sdk.destroy()
 
 
 async def test_a_written_plan_imports_in_mavsdk_item_for_item(mission_raw, tmp_path):

@@ -180,17 +180,10 @@ def test_real_missions_round_a_zone_on_their_route(src: Path, tmp_path, capsys, 
 # ---------------------------------------------------------------- an independent reader
 
 
-async def test_planned_real_plans_open_in_mavsdk(tmp_path, start_sim, capsys):
+async def test_planned_real_plans_open_in_mavsdk(tmp_path, mission_raw, capsys):
     """MAVSDK's QGroundControl importer reads every planned real file (as it is, and with a zone put on its
     route) with our item counts."""
-    pytest.importorskip("mavsdk")
-    from conftest import free_port
-    from mavsdk.asyncio import Configuration, Mavsdk
-    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
-    from mavsdk.component_type import ComponentType
-
     from companion.cli.main import parse_args
-    from companion.sim import SimConfig
 
     if not REALFILES.is_dir():
         pytest.skip(f"{REALFILES} is absent (set GEOPLAN_REALFILES)")
@@ -216,23 +209,11 @@ async def test_planned_real_plans_open_in_mavsdk(tmp_path, start_sim, capsys):
     capsys.readouterr()
     if not planned:
         pytest.skip("no real .plan file is planned (none holds a fence and a mission the reader reads)")
-    try:
-        sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    except Exception as exc:
-        pytest.skip(f"MAVSDK's native library cannot start: {exc}")
-    try:
-        port = free_port()
-        await asyncio.wait_for(sdk.add_any_connection(f"udpin://127.0.0.1:{port}"), 10)
-        await start_sim(SimConfig(profile="copter"), url=f"udpout:127.0.0.1:{port}")
-        system = await asyncio.wait_for(sdk.first_autopilot(timeout_s=10.0), 15)
-        raw = MissionRawAsync(system)
-        for out in planned:
-            ours = load_plan(out)
-            theirs = await asyncio.wait_for(raw.import_qgroundcontrol_mission(str(out)), 10)
-            assert len(theirs.mission_items) == len(ours.mission), out.name  # home first, as ours
-            assert len(theirs.geofence_items) == len(ours.fence), out.name
-            assert len(theirs.rally_items) == len(ours.rally), out.name
-            assert [m.command for m in theirs.mission_items[1:]] == [it.command for it in ours.mission[1:]]
-        assert len(planned) >= 10  # the real files planned (docs/offline-plan.md: the figures)
-    finally:
-        sdk.destroy()
+    for out in planned:
+        ours = load_plan(out)
+        theirs = await asyncio.wait_for(mission_raw.import_qgroundcontrol_mission(str(out)), 10)
+        assert len(theirs.mission_items) == len(ours.mission), out.name  # home first, as ours
+        assert len(theirs.geofence_items) == len(ours.fence), out.name
+        assert len(theirs.rally_items) == len(ours.rally), out.name
+        assert [m.command for m in theirs.mission_items[1:]] == [it.command for it in ours.mission[1:]]
+    assert len(planned) >= 10  # the real files planned (docs/offline-plan.md: the figures)

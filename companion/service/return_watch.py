@@ -180,18 +180,35 @@ async def take_over(conn: Connection, service: Any, state: FlightState) -> tuple
         return await _give_back(conn, f"could not hold the vehicle: {exc}", home_way)
     assert held.position is not None
     here = _enu(held, mem.home)
-    z = return_settings(limits.kind, mem.params).z_from(held.position.rel_alt_m)
-    goal = (*home_way.destination, z)
-    mid = planner(np.array((here[0], here[1], held.position.rel_alt_m)), np.array(goal))
+    start = np.array((here[0], here[1], held.position.rel_alt_m))
+    return await _fly_home_from(conn, service, start, home_way, planner, limits, hold.auto, "", t0)
+
+
+async def _fly_home_from(
+    conn: Connection,
+    service: Any,
+    start: np.ndarray,
+    home_way: WayHome,
+    planner: LegPlanner,
+    limits: VehicleLimits,
+    auto: int,
+    why_prefix: str,
+    t0: float,
+) -> tuple[str, report.Report]:
+    """Plan the way home from `start` (east, north, up) at the return altitude, upload the mission with it
+    appended, set the current item to its first waypoint and switch to `auto`; RTL given back on failure."""
+    mem = service.memory
+    z = return_settings(limits.kind, mem.params).z_from(float(start[2]))
+    mid = planner(start, np.array((*home_way.destination, z)))
     if isinstance(mid, LegFailure) or not mid:
-        why = mid.reason if isinstance(mid, LegFailure) else "the straight way is clear from where it stopped"
-        return await _give_back(conn, f"way home not planned: {why}", home_way)
+        why = mid.reason if isinstance(mid, LegFailure) else "the straight way is clear from there"
+        return await _give_back(conn, f"{why_prefix}way home not planned: {why}", home_way)
     items, first = _with_return(mem.seen_mission, mid, conn, mem.home, limits)
     if (failure := await _upload(conn, service, items, home_way)) is not None:
         return failure
     try:
         await _set_current(conn, first)
-        await _mode(conn, hold.auto)
+        await _mode(conn, auto)
     except LinkError as exc:
         return await _give_back(conn, f"resuming at item {first}: {exc}", home_way)
     return "uploaded", taken_over(len(mid), home_way.blockers, time.monotonic() - t0)
@@ -212,7 +229,6 @@ async def _without_hold(
     when AUTO takes over (NO_HOLD_LEAD_S at its speed toward the RTL's destination), uploaded, then
     AUTO at its first waypoint. Handed back when that straight stretch, or twice it, meets a zone."""
     t0 = time.monotonic()
-    mem = service.memory
     assert state.position is not None
     here = np.array(home_way.here)
     # RTL turns the plane for its destination at once: it flies that way, at its speed, meanwhile
@@ -222,23 +238,11 @@ async def _without_hold(
     world = planner.world
     if segments_break(world, here[None, :], beyond[None, :], world.clearance_m - TOLERANCE_M).any():
         return await _give_back(conn, f"{no_circle}; too near a zone to reroute without a hold", home_way)
-    z = return_settings(limits.kind, mem.params).z_from(state.position.rel_alt_m)
-    mid = planner(
-        np.array((start[0], start[1], state.position.rel_alt_m)), np.array((*home_way.destination, z))
-    )
-    if isinstance(mid, LegFailure) or not mid:
-        why = mid.reason if isinstance(mid, LegFailure) else "the straight way is clear from there"
-        return await _give_back(conn, f"{no_circle}; way home not planned: {why}", home_way)
-    items, first = _with_return(mem.seen_mission, mid, conn, mem.home, limits)
-    if (failure := await _upload(conn, service, items, home_way)) is not None:
-        return failure
-    try:
-        await _set_current(conn, first)
-        await _mode(conn, auto)
-    except LinkError as exc:
-        return await _give_back(conn, f"resuming at item {first}: {exc}", home_way)
-    log.info("RTL: no clear circle to hold on; rerouted without a hold (%.1f s)", time.monotonic() - t0)
-    return "uploaded", taken_over(len(mid), home_way.blockers, time.monotonic() - t0)
+    begin = np.array((start[0], start[1], state.position.rel_alt_m))
+    done = await _fly_home_from(conn, service, begin, home_way, planner, limits, auto, f"{no_circle}; ", t0)
+    if done[0] == "uploaded":
+        log.info("RTL: no clear circle to hold on; rerouted without a hold (%.1f s)", time.monotonic() - t0)
+    return done
 
 
 async def _upload(
