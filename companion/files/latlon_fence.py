@@ -21,7 +21,7 @@ from __future__ import annotations
 import re
 
 from companion.files.model import FRAME_GLOBAL, FRAME_RELATIVE, Plan, PlanError
-from companion.files.values import geo, short, text_float
+from companion.files.values import content_lines, geo, short, text_float
 from companion.mavlink.command_ids import CMD_FENCE_RETURN, CMD_POLY_INCL
 from companion.mavlink.items import FENCE, MissionItem
 
@@ -38,10 +38,7 @@ def is_latlon_fence(first_line: str) -> bool:
 def plan_from_latlon_fence_text(text: str) -> Plan:
     """A Plan whose fence is the file's return point and inclusion polygon."""
     points: list[tuple[int, float, float]] = []
-    for n, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
+    for n, line in content_lines(text):
         where = f"fence line {n}"
         fields = line.split()
         if len(fields) != 2:

@@ -18,7 +18,7 @@ from __future__ import annotations
 import re
 
 from companion.files.model import FRAME_RELATIVE, Plan, PlanError
-from companion.files.values import geo, short, text_float
+from companion.files.values import content_lines, geo, short, text_float
 from companion.mavlink.command_ids import CMD_RALLY
 from companion.mavlink.items import RALLY, MissionItem
 
@@ -35,10 +35,7 @@ def plan_from_rally_text(text: str) -> Plan:
     """A Plan whose rally points are the file's RALLY lines."""
     rally: list[MissionItem] = []
     notes: list[str] = []
-    for n, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
+    for n, line in content_lines(text):
         where = f"rally line {n}"
         fields = line.split()
         if fields[0].upper() != "RALLY":

@@ -9,6 +9,7 @@ exception.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from typing import Any
 
 from companion.files.model import PlanError
@@ -107,3 +108,11 @@ def fmt(x: float) -> str:
     if math.isnan(x):
         return "NaN"
     return repr(int(x)) if x.is_integer() and abs(x) < 1e15 else repr(x)
+
+
+def content_lines(text: str) -> Iterator[tuple[int, str]]:
+    """(line number, stripped line) of every line that is neither blank nor a `#` comment."""
+    for n, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if line and not line.startswith("#"):
+            yield n, line
