@@ -212,3 +212,20 @@ async def test_sim_answers_legacy_request_with_mission_item(vehicle, sim):
         link.send(link.mav.mission_request_encode(1, 1, 2, 0))
         item = await sub.get(1.0)
     assert item.seq == 2 and item.x == pytest.approx(sim.mission[2].lat_deg, abs=1e-5)
+
+
+async def test_a_mode_change_in_the_heartbeat_wakes_the_watch_before_its_poll(sim, connect_to):
+    """The RTL watch need not wait for its poll: the next autopilot heartbeat with another custom_mode
+    wakes it ("mode"); with no change the poll runs out ("poll"); a stop wins ("stop")."""
+    from companion.service.return_watch import wake
+
+    conn = await connect_to(sim)
+    stop = asyncio.Event()
+    assert await wake(stop, conn.heartbeat, 1.5) == "poll"
+    waiting = asyncio.ensure_future(wake(stop, conn.heartbeat, 30.0))
+    await asyncio.sleep(0)
+    sim.flight.set_mode(sim.profile.custom_mode_rtl)
+    assert await asyncio.wait_for(waiting, 5.0) == "mode"
+    assert conn.heartbeat.custom_mode == sim.profile.custom_mode_rtl
+    stop.set()
+    assert await wake(stop, conn.heartbeat, 30.0) == "stop"

@@ -79,7 +79,10 @@ class Heartbeat:
     """Sends our heartbeat and tracks the autopilot's.
 
     `found` is set at the first autopilot heartbeat; `lost` is set when none
-    has arrived for `lost_after_s` and cleared when one arrives again.
+    has arrived for `lost_after_s` and cleared when one arrives again;
+    `mode_changed` is set when its custom_mode differs from the last one
+    (whoever waits on it clears it), so a mode change is seen at the next
+    heartbeat rather than at the next poll.
     """
 
     def __init__(
@@ -100,6 +103,8 @@ class Heartbeat:
         self.found = asyncio.Event()
         self.lost = asyncio.Event()
         self.last_seen: float | None = None
+        self.custom_mode: int | None = None
+        self.mode_changed = asyncio.Event()
         self._task: asyncio.Task | None = None
         self._remove_listener = link.add_listener(self._on_message)
 
@@ -116,6 +121,9 @@ class Heartbeat:
         ):
             return
         self.last_seen = time.monotonic()
+        if self.custom_mode is not None and msg.custom_mode != self.custom_mode:
+            self.mode_changed.set()
+        self.custom_mode = msg.custom_mode
         self.found.set()
         self.lost.clear()
 

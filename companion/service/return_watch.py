@@ -31,6 +31,7 @@ this does not cover: a return flown while the companion or its link is down.
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import time
 from dataclasses import dataclass, replace
@@ -45,7 +46,7 @@ from companion.geo.track import segments_break
 from companion.mavlink.command_ids import CMD_RTL, CMD_WAYPOINT
 from companion.mavlink.connection import Connection
 from companion.mavlink.errors import LinkError
-from companion.mavlink.heartbeat import Flavour
+from companion.mavlink.heartbeat import Flavour, Heartbeat
 from companion.mavlink.items import MissionItem
 from companion.planning.corner_cut import corner_buffer_m, with_turn_acceptance
 from companion.planning.leg_planner import LegPlanner, vehicle_limits
@@ -102,6 +103,22 @@ def way_home(world: FenceWorld, here: np.ndarray, rally_xy: np.ndarray, include_
 
 def entered_rtl(previous_mode: str | None, state: FlightState) -> bool:
     return state.airborne and state.mode in RTL_MODES and previous_mode != state.mode
+
+
+async def wake(stop: asyncio.Event, heartbeat: Heartbeat, poll_s: float) -> str:
+    """Wait for the next watch poll: "stop", "mode" (the autopilot's heartbeat changed mode: an RTL is
+    seen within its heartbeat period, not the poll interval) or "poll"."""
+    heartbeat.mode_changed.clear()
+    waits = [asyncio.ensure_future(stop.wait()), asyncio.ensure_future(heartbeat.mode_changed.wait())]
+    try:
+        await asyncio.wait(waits, timeout=poll_s, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for w in waits:
+            w.cancel()
+        await asyncio.gather(*waits, return_exceptions=True)
+    if stop.is_set():
+        return "stop"
+    return "mode" if heartbeat.mode_changed.is_set() else "poll"
 
 
 # ---------------------------------------------------------------- the messages

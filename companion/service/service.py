@@ -3,25 +3,21 @@
 One pass (`Service.one_pass`):
 
 1. read parameters, home, fence and mission (`read_vehicle`);
-2. plan (`plan_vehicle`, no I/O): fence -> FenceWorld, parameters -> R1/R2,
-   every leg through `leg_planner.plan_leg`, `mission.plan_mission` splices
-   the waypoints in (and, for a fixed wing, a lead point before every corner:
-   `flyby`); bad input is refused here, before anything is sent;
-3. just before uploading, the flight state is read again and the `[inflight]`
-   policy may hold the upload back (`inflight.decide`: deferred until the
-   vehicle is disarmed or landed, refused while armed, never while inside a
-   zone);
+2. plan (`plan_vehicle`, no I/O): fence -> FenceWorld, parameters -> R1/R2, every leg through
+   `leg_planner.plan_leg`, `mission.plan_mission` splices the waypoints in (and, for a fixed wing, a
+   lead point before every corner: `flyby`); bad input is refused here, before anything is sent;
+3. just before uploading, the flight state is read again and the `[inflight]` policy may hold the
+   upload back (`inflight.decide`: deferred until the vehicle is disarmed or landed, refused while
+   armed, never while inside a zone);
 4. back up, upload, read back, retry, restore (`upload.upload_verified`);
 5. tell the ground station (STATUSTEXT) and the log (`report`).
 
-Then `run` watches: MISSION_CURRENT's mission and fence ids where the
-autopilot sends them, a count check (and a full download every
-`full_check_every` polls) where it does not. A change is confirmed by
-downloading and comparing contents, so the service's own upload (whose ids
-the vehicle also announces) never triggers a replan. A fence change replans
-the operator's mission (the one the uploaded plan was made from), not the
-planned one. A lost link is reconnected with backoff; no MAVLink, planning
-or file error ends `run`.
+Then `run` watches: MISSION_CURRENT's mission and fence ids where the autopilot sends them, a count
+check (and a full download every `full_check_every` polls) where it does not; a mode change in the
+autopilot's heartbeat wakes the RTL watch at once. A change is confirmed by downloading and comparing
+contents, so the service's own upload (whose ids the vehicle also announces) never triggers a replan.
+A fence change replans the operator's mission (the one the uploaded plan was made from), not the
+planned one. A lost link is reconnected with backoff; no MAVLink, planning or file error ends `run`.
 """
 
 from __future__ import annotations
@@ -503,11 +499,12 @@ class Service:
             poll = self.config.watch.poll_interval_s
             if self.memory.zone_watch is not None:
                 poll = min(poll, WATCH_AHEAD_POLL_S)
-            try:
-                await asyncio.wait_for(stop.wait(), poll)
+            woke = await return_watch.wake(stop, conn.heartbeat, poll)
+            if woke == "stop":
                 return
-            except TimeoutError:
-                pass
+            if woke == "mode" and self.config.inflight.return_route:  # RTL entered? the rest can wait
+                await self._watch_return(conn)
+                continue
             if conn.heartbeat.lost.is_set():
                 raise HeartbeatError(HeartbeatResult.NO_AUTOPILOT, "autopilot heartbeat lost")
             why = await self.changed(conn)
@@ -521,8 +518,11 @@ class Service:
                     await self.one_pass(conn, why=self.memory.deferred)
             if self.memory.zone_watch is not None:
                 await self._warn_ahead(conn)
-            if self.config.inflight.return_route and (done := await return_watch.watch(conn, self)):
-                self._finish(conn, PassResult(PassStatus(done[0]), done[1]))
+            await self._watch_return(conn)
+
+    async def _watch_return(self, conn: Connection) -> None:  # an RTL entered: rerouted or given back
+        if self.config.inflight.return_route and (done := await return_watch.watch(conn, self)):
+            self._finish(conn, PassResult(PassStatus(done[0]), done[1]))
 
     async def _replan(self, conn: Connection, why: str) -> None:
         """The in-flight reaction where it applies (`replan.react`), else a pass; then, where the route
