@@ -501,3 +501,55 @@ async def test_a_repeated_count_draws_a_lost_item_request_again(udp_port):
 
         got = await _while_serving(answer(), client.download(MissionType.FENCE))
     assert [i.seq for i in got] == [0, 1, 2] and seen == {"lists": 1, "requests of 0": 2}
+
+
+@pytest.mark.parametrize("autopilot", [mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, mavlink.MAV_AUTOPILOT_PX4])
+async def test_invalid_sequence_after_a_repeat_draws_the_next_item_at_once_on_ardupilot(udp_port, autopilot):
+    """The request for item 3 is lost: the client repeats item 2 after its step timeout and ArduPilot
+    answers INVALID_SEQUENCE (it holds 2 and waits for 3). The client then sends item 3 unasked, which
+    ArduPilot takes, instead of waiting a second or more for ArduPilot's own re-request. Not on PX4."""
+    from companion.mavlink.items import MissionItem
+
+    items = pf.fence(_home())[:5]
+    fence = MissionType.FENCE
+    async with _hand_driven(udp_port, autopilot, TransferConfig(timeout_s=0.05, retries=20)) as (
+        vehicle,
+        client,
+    ):
+        got: list[int] = []
+
+        async def vehicle_side():
+            with vehicle.subscribe("MISSION_COUNT", "MISSION_ITEM_INT") as sub:
+                await sub.get(2.0)  # the count
+                expected = 0
+                for seq in range(3):
+                    vehicle.send(vehicle.mav.mission_request_int_encode(1, 191, seq, fence))
+                    got.append((await sub.get(2.0)).seq)
+                expected = 3  # the request for 3 was "lost": nothing asked
+                while expected < 5:
+                    msg = await sub.get(3.0)
+                    if msg.seq != expected:  # ArduPilot's answer to an item it does not expect
+                        vehicle.send(
+                            vehicle.mav.mission_ack_encode(
+                                1, 191, mavlink.MAV_MISSION_INVALID_SEQUENCE, fence
+                            )
+                        )
+                        if autopilot == mavlink.MAV_AUTOPILOT_PX4 and len(got) < 8:
+                            got.append(-msg.seq)  # PX4 client: only repeats, never the next unasked
+                            continue
+                        if autopilot == mavlink.MAV_AUTOPILOT_PX4:
+                            vehicle.send(vehicle.mav.mission_request_int_encode(1, 191, expected, fence))
+                        continue
+                    assert MissionItem.from_msg(msg).same_as(items[expected])
+                    got.append(msg.seq)
+                    expected += 1
+                    if expected < 5:
+                        vehicle.send(vehicle.mav.mission_request_int_encode(1, 191, expected, fence))
+                vehicle.send(vehicle.mav.mission_ack_encode(1, 191, mavlink.MAV_MISSION_ACCEPTED, fence))
+                await asyncio.sleep(10)
+
+        await asyncio.wait_for(_while_serving(vehicle_side(), client.upload(items, fence)), 10)
+    if autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA:
+        assert got == [0, 1, 2, 3, 4] and client.sent_unasked == 1
+    else:
+        assert client.sent_unasked == 0 and got[-2:] == [3, 4] and -2 in got

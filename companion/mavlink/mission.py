@@ -14,7 +14,11 @@ a fence download down instead of failing it and reconnecting the link.
 Two ArduPilot habits shape it:
 
 - A repeated item is answered with MAV_MISSION_INVALID_SEQUENCE and the
-  vehicle carries on, so such an ack during an upload is not the end.
+  vehicle carries on, so such an ack during an upload is not the end. It
+  means the vehicle holds that item and waits for the next one, whose
+  request was lost: the client sends the next item at once (ArduPilot takes
+  the item it expects whether asked or not, and asks again for it only
+  after a second or more; MissionItemProtocol::update).
 - The final MISSION_ACK can be lost. The client then sends the last item
   again: PX4 answers a repeat of the last item of a finished upload with
   ACCEPTED once more; ArduPilot answers an item after its transfer has
@@ -69,7 +73,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.mavlink import extensions
 from companion.mavlink.errors import LinkError
-from companion.mavlink.heartbeat import Autopilot
+from companion.mavlink.heartbeat import Autopilot, Flavour
 from companion.mavlink.items import MissionItem, renumber
 from companion.mavlink.link import Link, Message, addressed_to, from_system
 from companion.transfer.compare import plans_equal
@@ -167,6 +171,8 @@ class MissionClient:
         self._from_vehicle = from_system(autopilot.system_id, autopilot.component_id)
         self._to_us = addressed_to(link)
         self.ignored = 0  # messages of a transfer's types that did not belong to it (spoofed, stale)
+        self.sent_unasked = 0  # upload items sent on INVALID_SEQUENCE, before the vehicle asked again
+        self._ardupilot = autopilot.flavour is Flavour.ARDUPILOT
 
     # ---- helpers ----
 
@@ -411,6 +417,7 @@ class MissionClient:
             last_sent: Message = count_msg
             highest = -1
             requested: set[int] = set()  # the upload is complete only once every item was asked for
+            unasked: set[int] = set()  # or sent on INVALID_SEQUENCE (ArduPilot): its ACCEPTED then counts
             tries, since = 0, time.monotonic()
             saw_invalid_sequence = False
             while True:
@@ -418,7 +425,7 @@ class MissionClient:
                     msg = await sub.get(cfg.timeout_s)
                 except TimeoutError:
                     tries += 1
-                    if len(requested) == n:  # only the final ack is awaited: the last item again
+                    if len(requested | unasked) == n:  # only the final ack is awaited: the last item again
                         # draws it (PX4 acks a repeat of the last item; ArduPilot answers ERROR, below)
                         if tries <= cfg.retries:
                             self.link.send(last_sent)
@@ -455,13 +462,24 @@ class MissionClient:
                 # MISSION_ACK
                 code = int(msg.type)
                 if code == mavlink.MAV_MISSION_ACCEPTED:
-                    if len(requested) == n:
+                    if len(requested | unasked) == n:
                         return extensions.read(msg, extensions.ACK_OPAQUE_ID)
                     continue  # a late ack of an earlier transfer
                 if code == mavlink.MAV_MISSION_INVALID_SEQUENCE:
                     saw_invalid_sequence = True  # ArduPilot's answer to a repeated item: it carries on
+                    if self._ardupilot and 0 <= highest < n - 1 and highest + 1 not in requested:
+                        # it holds the item repeated and waits for the next, whose request was lost:
+                        # send that now rather than wait a second or more for its own re-request
+                        last_sent = plan[highest + 1].to_msg(*self._target)
+                        self.link.send(last_sent)
+                        unasked.add(highest + 1)
+                        self.sent_unasked += 1
                     continue
-                if code == mavlink.MAV_MISSION_ERROR and len(requested) == n and cfg.verify_lost_ack:
+                if (
+                    code == mavlink.MAV_MISSION_ERROR
+                    and len(requested | unasked) == n
+                    and cfg.verify_lost_ack
+                ):
                     # ArduPilot's answer to an item after its transfer ended (a duplicate of the last
                     # one after a lost final ack) as much as to a failure: the read-back decides
                     return await self._verify(plan, mission_type, "an ERROR ack after the last item")

@@ -153,7 +153,12 @@ def fly_mission(
             if "Mission complete" in msg.text:
                 flight.completed = True
                 break
-        elif kind == "HEARTBEAT" and msg.get_srcSystem() == gcs.target_system and msg.type != M.MAV_TYPE_GCS:
+        elif (  # the autopilot's own: not a companion's or a ground station's on the same system
+            kind == "HEARTBEAT"
+            and msg.get_srcSystem() == gcs.target_system
+            and msg.type != M.MAV_TYPE_GCS
+            and msg.autopilot != M.MAV_AUTOPILOT_INVALID
+        ):
             if msg.base_mode & ARMED:
                 was_armed = True
             elif was_armed:  # landed and disarmed

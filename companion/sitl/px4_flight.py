@@ -105,7 +105,12 @@ def fly_mission(
             flight.texts.append(msg.text)
             if "geofence" in msg.text.lower() and breach_at is None:
                 breach_at = now if rows else 0.0
-        elif kind == "HEARTBEAT" and msg.get_srcSystem() == gcs.target_system and msg.type != M.MAV_TYPE_GCS:
+        elif (  # the autopilot's own: not a companion's or a ground station's on the same system
+            kind == "HEARTBEAT"
+            and msg.get_srcSystem() == gcs.target_system
+            and msg.type != M.MAV_TYPE_GCS
+            and msg.autopilot != M.MAV_AUTOPILOT_INVALID
+        ):
             mode = mode_name(msg.custom_mode)
             if not modes or modes[-1] != mode:
                 modes.append(mode)
