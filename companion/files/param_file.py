@@ -28,7 +28,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from companion.errors import InputError
+from companion.errors import InputError, read_bounded
 
 MAX_FILE_BYTES = 4 << 20  # a full ArduPilot dump is about 40 KB; more is not a parameter file
 NAME_RE = re.compile(r"[A-Za-z0-9_]{1,16}")
@@ -125,13 +125,7 @@ def _qgc(rows: list[tuple[int, list[str]]], source: str) -> ParamFile:
 def load_params(path: str | Path) -> ParamFile:
     """Read a `.param`, `.parm` or `.params` file (any suffix: the content decides)."""
     p = Path(path)
-    try:
-        with p.open("rb") as f:
-            raw = f.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise ParamFileError(f"{p}: cannot read: {exc.strerror or exc}") from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise ParamFileError(f"{p}: over {MAX_FILE_BYTES} bytes, not a parameter file")
+    raw = read_bounded(p, MAX_FILE_BYTES, "a parameter file", ParamFileError)
     if raw.startswith((b"\xff\xfe", b"\xfe\xff")) or b"\x00" in raw:
         raise ParamFileError(f"{p}: not text (NUL bytes or UTF-16); save it as UTF-8 or ASCII")
     try:

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from companion.errors import InputError
+from companion.errors import InputError, read_bounded
 from companion.planning.limits import LimitsConfig
 from companion.transfer.verified import UploadConfig
 
@@ -207,13 +207,7 @@ MAX_FILE_BYTES = 1 << 20  # a configuration is a few hundred bytes; more is the 
 
 def _read_text(p: Path) -> str:
     """The file's text; a file that is too big, or not UTF-8, is refused before TOML sees it."""
-    try:
-        with p.open("rb") as f:
-            raw = f.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read: {exc.strerror or exc}") from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise ConfigError(f"{p}: over {MAX_FILE_BYTES} bytes, not a configuration file")
+    raw = read_bounded(p, MAX_FILE_BYTES, "a configuration file", ConfigError)
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
