@@ -36,8 +36,6 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sitl_tests"))
 
 from inflight_real import Record, clearance, pump, set_speedup  # noqa: E402
@@ -80,11 +78,6 @@ def cut_survey(vehicle: str) -> list[MissionItem]:
     ]  # lane 4: east end (0 is home)
     rtl = next(it for it in items if it.command == CMD_RTL)
     return [replace(it, seq=i) for i, it in enumerate([*items[: far + 1], rtl])]
-
-
-def _flown_m(rec: Record, row: int) -> float:
-    track = rec.track_enu(row)
-    return float(np.linalg.norm(np.diff(track[:, :2], axis=0), axis=1).sum()) if len(track) > 1 else 0.0
 
 
 def _near(rec: Record, point: tuple[float, float], within_m: float) -> bool:
@@ -151,7 +144,7 @@ def _outcome(vehicle, point, variant, start, rec, row, fence, home, service) -> 
     lines = [x.strip() for x in service.lines() if "RTL" in x and ("rerouted" in x or "straight way" in x)]
     home = home and math.hypot(*rec.east_north) < (150.0 if vehicle == "plane" else 15.0)
     return Outcome(
-        vehicle, point, variant, start, clr.least_exclusion_m, clr.outside_inclusion, _flown_m(rec, row), home,
+        vehicle, point, variant, start, clr.least_exclusion_m, clr.outside_inclusion, rec.flown_m(row), home,
         lines[-1][-160:] if lines else "",
     )  # fmt: skip
 

@@ -90,6 +90,11 @@ class Record:
             to_enu(list(zip(airborne[:, 1], airborne[:, 2], airborne[:, 3] + survey.HOME.alt_m)), survey.HOME)
         )
 
+    def flown_m(self, since_row: int = 0) -> float:
+        """Horizontal distance flown (airborne) since `since_row`."""
+        track = self.track_enu(since_row)
+        return float(np.linalg.norm(np.diff(track[:, :2], axis=0), axis=1).sum()) if len(track) > 1 else 0.0
+
 
 def pump(gcs: GroundStation, rec: Record, until, wall_s: float) -> bool:
     """Read the ground station into `rec` until `until()` or `wall_s` wall seconds."""

@@ -14,7 +14,6 @@ import math
 import os
 import time
 
-import numpy as np
 import pytest
 from inflight_real import Record, ServiceProcess, clearance, lane_end_m, pump, upload_fence
 from px4_fixtures import MARGIN_M, PARAMS, TRANSFER_TIMEOUT_S
@@ -311,8 +310,7 @@ def test_rtl_on_the_lane_keeps_the_margin_on_real_px4(tmp_path, rtl_type):
         modes = [(round(t - t_rtl, 1), mode_name(m)) for t, m in rec.modes if t >= t_rtl]
         clr = clearance(rec, list(plan.fence), row)
         home_m = math.hypot(*rec.east_north)
-        flown = rec.track_enu(row)
-        length = float(np.linalg.norm(np.diff(flown[:, :2], axis=0), axis=1).sum())
+        length = rec.flown_m(row)
         print(
             f"real PX4 quad RTL_TYPE {rtl_type}, RTL at ({here[0]:.0f} E, {here[1]:.0f} N): modes after the "
             f"switch {modes[:4]} (wall s, x{SPEED_FACTOR:g}); closest approach on the way home "
